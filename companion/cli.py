@@ -28,6 +28,7 @@ from companion.runtime.app import STATE_SOURCES, Runtime, RuntimeConfig
 from companion.runtime.cores import tuning_sets
 from companion.runtime.drive import DrivePipeline
 from companion.runtime.ekf_source import EkfSource
+from companion.runtime.loops import run_lockstep, run_realtime
 from companion.runtime.nav import NavSource
 from companion.runtime.pipeline import ControlPipeline, IdlePipeline
 from companion.security import SigningKey, SigningKeyError, read_key_file, write_key_file
@@ -269,9 +270,9 @@ def main(argv: list[str] | None = None) -> int:
     )
     try:
         if args.lockstep:
-            runtime.run_lockstep(lambda: stopping)
+            run_lockstep(runtime, lambda: stopping)
         else:
-            runtime.run_realtime(lambda: stopping)
+            run_realtime(runtime, lambda: stopping)
     finally:
         runtime.close()
         if key is not None and key_path is not None:

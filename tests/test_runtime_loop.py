@@ -31,6 +31,7 @@ from companion.params.wiring import Actuator
 from companion.runtime.app import Runtime, RuntimeConfig
 from companion.runtime.behaviour import Activity
 from companion.runtime.cores import tuning_sets
+from companion.runtime.loops import run_lockstep, run_realtime
 from companion.runtime.pipeline import ControlInputs, ControlOutput
 
 HOME = GeoPoint(44.4949, 11.3426, 50.0)
@@ -293,7 +294,7 @@ def test_guided_target_from_position_target_drives_there(rig: Rig) -> None:
 def test_lockstep_answers_each_tick_at_the_bridge_time(rig: Rig) -> None:
     rig.heartbeat(HOLD, armed=False)
     stop = threading.Event()
-    thread = threading.Thread(target=rig.runtime.run_lockstep, args=(stop.is_set, 0.01))
+    thread = threading.Thread(target=run_lockstep, args=(rig.runtime, stop.is_set, 0.01))
     thread.start()
     try:
         for k in range(1, 6):
@@ -326,7 +327,7 @@ def test_overruns_counted_when_a_tick_outlasts_its_period(tmp_path: Path) -> Non
     try:
         r.pipeline.cost_s = 0.05  # 50 ms of work in a 20 ms period
         ticks = iter(range(10))
-        r.runtime.run_realtime(lambda: next(ticks, None) is None)
+        run_realtime(r.runtime, lambda: next(ticks, None) is None)
         assert r.runtime.overruns == 10
         # Missed ticks are skipped, not run late in a burst: time stays on the 20 ms grid.
         assert r.clock.now_s() == pytest.approx(0.6, abs=1e-9)

@@ -4,28 +4,25 @@ Each tick: read the autopilot link (telemetry, GCS parameter and mission traffic
 feedback → navigation state from the chosen source → mode following → mission or target →
 control pipeline → duties to the actuators → signals to the GCS and a run-log row.
 
-`run_realtime` paces the loop on the clock (`MonotonicClock` on the rover) and counts overruns;
-`run_lockstep` runs one tick per LS_TICK from the SITL bridge and answers LS_DONE (contract 7).
+The pacing loops that drive `Runtime.tick` (real time on the rover, lockstep in SITL) are in
+`companion.runtime.loops`.
 """
 
 from __future__ import annotations
 
 import logging
 import math
-from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from companion.clock import Clock, ManualClock
-from companion.drivers.knee_sensors import KneeReading
-from companion.drivers.roboclaw_actuators import ActuatorDriver, MotorFeedback
+from companion.clock import Clock
+from companion.drivers.roboclaw_actuators import ActuatorDriver
 from companion.frames import GeoPoint, ned_from_geodetic
 from companion.gcs.param_server import ParamServer
 from companion.gcs.registry import ParamRegistry
 from companion.gcs.status import Announcer, SignalSender
 from companion.link.autopilot import COMPANION_COMPONENT, AutopilotLink
-from companion.link.lockstep import LockstepClient
 from companion.link.modes import Mode
 from companion.mission.goal import Goal, GoalKind
 from companion.mission.semantics import MissionInputs
@@ -38,12 +35,13 @@ from companion.runtime.behaviour import (
     recovery_step,
     target_from_message,
 )
-from companion.runtime.drive_fault import CURRENT_ERROR_MASK, DriveFault, drive_fault_step
+from companion.runtime.drive_fault import DriveFault, drive_fault_step
 from companion.runtime.geofence import GeofenceService
 from companion.runtime.missions import MissionService, stopped_at_target
+from companion.runtime.motor_io import MotorIO
 from companion.runtime.nav import AutopilotNav, NavSource, NavState, TruthNav
 from companion.runtime.pipeline import ControlInputs, ControlOutput, ControlPipeline
-from companion.runtime.runlog import RunLog
+from companion.runtime.runlog import LoopCounters, RunLog, tick_row
 
 __all__ = ["STATE_SOURCES", "Runtime", "RuntimeConfig"]
 
@@ -94,6 +92,7 @@ class Runtime:
         self.nav_source = nav_source
         sysid = self.companion.link.autopilot_sysid
         self.announcer = Announcer(link.mav)
+        self.motors = MotorIO(actuators, self.announcer)
         self.params_server = ParamServer(
             link.mav,
             registry,
@@ -114,25 +113,27 @@ class Runtime:
             link.mav, sysid, lambda: self.companion.mission, self.announcer.say
         )
         self.runlog = RunLog(config.log_dir / "run.csv") if config.log_dir else None
-        self.lockstep = LockstepClient(clock) if isinstance(clock, ManualClock) else None
         self.reference: GeoPoint | None = None
         self.target: GuidedTarget | None = None
         self.activity = Activity.IDLE
         self.recovery = Recovery()
         self.drive_fault = DriveFault()
-        self._current_error: str | None = None  # of the latest health read
         self._mode: Mode | None = None
         self._mode_since_s = 0.0
         self._last_t_s: float | None = None
         self.ticks = 0
         self.overruns = 0
-        self.command_faults = 0
-        self.drive_battery_v = math.nan
-        self._next_health_s = 0.0
-        self._command_failing = False
         self.last_duties: dict[Actuator, float] = {}
         self.last_output: ControlOutput | None = None
         self._end_handled = False
+
+    @property
+    def command_faults(self) -> int:
+        return self.motors.command_faults
+
+    @property
+    def drive_battery_v(self) -> float:
+        return self.motors.drive_battery_v
 
     @property
     def companion(self) -> Any:
@@ -187,8 +188,8 @@ class Runtime:
         tel = self.link.telemetry
         self._update_reference(tel)
         reference = self.reference or GeoPoint(0.0, 0.0, 0.0)
-        feedback = self._feedback()
-        knees = self._knees()
+        feedback = self.motors.feedback()
+        knees = self.motors.knees()
         nav = (
             self.nav_source.nav(tel, reference, t_s, feedback)
             if self.reference
@@ -219,8 +220,8 @@ class Runtime:
         self.drive_fault, said = drive_fault_step(
             self.drive_fault,
             t_s,
-            self._command_failing,
-            self._current_error,
+            self.motors.command_failing,
+            self.motors.current_error,
             armed,
             fault.max_failing_ticks,
             fault.clear_after_s,
@@ -245,7 +246,7 @@ class Runtime:
         if not nav.valid and goal.kind is GoalKind.DRIVE:
             self.announcer.say_on_change("nav", MAV_SEVERITY_WARNING, "no position: holding")
             goal = Goal(GoalKind.HOLD, None, None, 0.0, goal.acceptance_radius_m, True)
-        self._health(t_s)
+        self.motors.health(t_s, self.companion.gcs.health_interval_s)
         battery = tel.battery.voltage_v if tel.battery else math.nan
         if not battery > 0.0:
             battery = self.drive_battery_v  # the RoboClaws measure the same pack
@@ -277,7 +278,7 @@ class Runtime:
                 or activity is Activity.DRIVE_FAULT
             ):
                 duties[actuator] = 0.0
-        self._command(duties)
+        self.motors.command(duties)
         self.last_duties, self.last_output = duties, out
         self._report(t_s, nav, goal, out, duties)
 
@@ -323,66 +324,6 @@ class Runtime:
             return Goal(GoalKind.HOLD, target, None, 0.0, radius, True)
         return Goal(GoalKind.DRIVE, target, None, speed, radius, True)
 
-    def _health(self, t_s: float) -> None:
-        """The drives' battery voltage and error flags, every `health_interval_s`."""
-        read = getattr(self.actuators, "read_health", None)
-        if read is None or t_s < self._next_health_s:
-            return
-        self._next_health_s = t_s + self.companion.gcs.health_interval_s
-        try:
-            units = read()
-        except Exception as exc:
-            self.announcer.say_on_change("health", MAV_SEVERITY_WARNING, f"motors: {exc}")
-            return
-        for unit in units:
-            flags = ", ".join(unit.flags) or "ok"
-            severity = MAV_SEVERITY_WARNING if unit.status_bits else MAV_SEVERITY_INFO
-            topic = f"health {unit.port} {unit.address}"
-            if unit.status_bits or topic in self.announcer.topics:
-                self.announcer.say_on_change(topic, severity, f"{unit.port}: {flags}")
-        if units:
-            self.drive_battery_v = min(unit.battery_v for unit in units)
-        tripped = [u for u in units if u.status_bits & CURRENT_ERROR_MASK]
-        self._current_error = (
-            "; ".join(f"{u.port} 0x{u.address:02X}: {', '.join(u.flags)}" for u in tripped)
-            if tripped
-            else None
-        )
-
-    def _command(self, duties: dict[Actuator, float]) -> None:
-        try:
-            self.actuators.set_duties(duties)
-        except Exception as exc:
-            # A lost or refused write: the drives' serial timeout stops the motors if this
-            # persists; the loop goes on and tries again next tick.
-            self.command_faults += 1
-            self._command_failing = True
-            self.announcer.say_on_change("command", MAV_SEVERITY_WARNING, f"motors: {exc}")
-        else:
-            if self._command_failing:
-                self._command_failing = False
-                self.announcer.say_on_change("command", MAV_SEVERITY_INFO, "motors: commands ok")
-
-    def _feedback(self) -> dict[Actuator, MotorFeedback]:
-        try:
-            return self.actuators.read_feedback()
-        except Exception as exc:  # a driver fault must not stop the loop: report it, go on
-            self.announcer.say_on_change("feedback", MAV_SEVERITY_WARNING, f"motors: {exc}")
-            return {}
-
-    def _knees(self) -> KneeReading | None:
-        read = getattr(self.actuators, "read_knees", None)
-        if read is None:
-            return None
-        try:
-            reading: KneeReading | None = read()
-        except Exception as exc:  # no knee angles this tick: the suspension stands down
-            self.announcer.say_on_change("knees", MAV_SEVERITY_WARNING, f"knee sensors: {exc}")
-            return None
-        if "knees" in self.announcer.topics:
-            self.announcer.say_on_change("knees", MAV_SEVERITY_INFO, "knee sensors: ok")
-        return reading
-
     def _report(
         self,
         t_s: float,
@@ -401,66 +342,19 @@ class Runtime:
         self.signals.maybe_send(t_s, named, {"CMD_VW": (*out.command_vw, 0.0)})
         if self.runlog is None:
             return
-        state = self.missions.state
-        row: dict[str, float | int | str | bool] = {
-            "t_s": t_s,
-            "tick": self.ticks,
-            "overruns": self.overruns,
-            "connected": self.link.connected,
-            "mode": self.link.mode_name,
-            "activity": self.activity.value,
-            "mission_seq": state.seq if state else -1,
-            "mission_phase": state.phase.value if state else "",
-            "nav_valid": nav.valid,
-            "north_m": nav.north_m,
-            "east_m": nav.east_m,
-            "yaw_rad": nav.yaw_rad,
-            "speed_mps": nav.forward_speed_mps,
-            "yaw_rate_radps": nav.yaw_rate_radps,
-            "goal": goal.kind.value,
-            "target_north_m": goal.target_ned_m[0] if goal.target_ned_m else math.nan,
-            "target_east_m": goal.target_ned_m[1] if goal.target_ned_m else math.nan,
-            "goal_speed_mps": goal.speed_mps,
-            "cmd_speed_mps": out.command_vw[0],
-            "cmd_yaw_rate_radps": out.command_vw[1],
-            "drive_battery_v": self.drive_battery_v,
-            "command_faults": self.command_faults,
-        }
-        for actuator in sorted(duties, key=lambda a: a.key):
-            row[f"duty_{actuator.key}"] = duties[actuator]
-        for name in self.pipeline.signal_names:
-            row[name] = out.signals.get(name, math.nan)
+        counters = LoopCounters(
+            self.ticks,
+            self.overruns,
+            self.command_faults,
+            self.drive_battery_v,
+            self.link.connected,
+            self.link.mode_name,
+            self.activity.value,
+        )
+        row = tick_row(
+            t_s, counters, self.missions.state, nav, goal, out, duties, self.pipeline.signal_names
+        )
         self.runlog.write(row)
-
-    # --- loops --------------------------------------------------------------------------------
-
-    def run_realtime(self, should_stop: Callable[[], bool]) -> None:
-        period_s = 1.0 / self.runtime_params.loop.control_rate_hz
-        next_s = self.clock.now_s()
-        while not should_stop():
-            self.tick()
-            next_s += period_s
-            now_s = self.clock.now_s()
-            if now_s > next_s:
-                self.overruns += 1
-                missed = math.ceil((now_s - next_s) / period_s)
-                next_s += missed * period_s  # back on the grid, skipping the missed ticks
-                log.debug("overrun at tick %d (%d missed)", self.ticks, missed)
-            self.clock.sleep_until(next_s)
-
-    def run_lockstep(self, should_stop: Callable[[], bool], wait_s: float = 0.1) -> None:
-        """One tick per LS_TICK; between ticks, serve the link (wall-clock waits only)."""
-        if self.lockstep is None:
-            raise ValueError("lockstep needs a ManualClock")
-        while not should_stop():
-            messages = self.link.poll()
-            tick = self.lockstep.take(messages)
-            self.dispatch(messages)
-            if tick is None:
-                self.link.wait_readable(wait_s)
-                continue
-            self.control()
-            LockstepClient.done(self.link.mav, tick)
 
     def close(self) -> None:
         try:

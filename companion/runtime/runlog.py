@@ -13,10 +13,16 @@ from __future__ import annotations
 import csv
 import math
 from collections.abc import Mapping
+from dataclasses import dataclass
 from pathlib import Path
-from typing import IO
+from typing import IO, Any
 
-__all__ = ["RunLog", "RunLogError"]
+from companion.mission.goal import Goal
+from companion.params.wiring import Actuator
+from companion.runtime.nav import NavState
+from companion.runtime.pipeline import ControlOutput
+
+__all__ = ["LoopCounters", "RunLog", "RunLogError", "tick_row"]
 
 Value = float | int | str | bool
 
@@ -31,6 +37,62 @@ def _cell(value: Value) -> str:
     if isinstance(value, float):
         return "" if math.isnan(value) else f"{value:.9g}"
     return str(value)
+
+
+@dataclass(frozen=True)
+class LoopCounters:
+    """The loop's own state at a tick, as the run log records it."""
+
+    ticks: int
+    overruns: int
+    command_faults: int
+    drive_battery_v: float
+    connected: bool
+    mode_name: str
+    activity: str
+
+
+def tick_row(
+    t_s: float,
+    counters: LoopCounters,
+    mission_state: Any,
+    nav: NavState,
+    goal: Goal,
+    out: ControlOutput,
+    duties: Mapping[Actuator, float],
+    signal_names: tuple[str, ...],
+) -> dict[str, Value]:
+    """One run-log row: the loop, the mission, the navigation state, the goal, the command,
+    every duty (actuator order fixed by key) and every pipeline signal (NaN when absent)."""
+    row: dict[str, Value] = {
+        "t_s": t_s,
+        "tick": counters.ticks,
+        "overruns": counters.overruns,
+        "connected": counters.connected,
+        "mode": counters.mode_name,
+        "activity": counters.activity,
+        "mission_seq": mission_state.seq if mission_state else -1,
+        "mission_phase": mission_state.phase.value if mission_state else "",
+        "nav_valid": nav.valid,
+        "north_m": nav.north_m,
+        "east_m": nav.east_m,
+        "yaw_rad": nav.yaw_rad,
+        "speed_mps": nav.forward_speed_mps,
+        "yaw_rate_radps": nav.yaw_rate_radps,
+        "goal": goal.kind.value,
+        "target_north_m": goal.target_ned_m[0] if goal.target_ned_m else math.nan,
+        "target_east_m": goal.target_ned_m[1] if goal.target_ned_m else math.nan,
+        "goal_speed_mps": goal.speed_mps,
+        "cmd_speed_mps": out.command_vw[0],
+        "cmd_yaw_rate_radps": out.command_vw[1],
+        "drive_battery_v": counters.drive_battery_v,
+        "command_faults": counters.command_faults,
+    }
+    for actuator in sorted(duties, key=lambda a: a.key):
+        row[f"duty_{actuator.key}"] = duties[actuator]
+    for name in signal_names:
+        row[name] = out.signals.get(name, math.nan)
+    return row
 
 
 class RunLog:
