@@ -63,9 +63,12 @@ def _count(n: int, mission_type: int = 0) -> mav.MAVLink_message:
     return _from(mav.MAVLink_mission_count_message(1, 1, n, mission_type))
 
 
-def _server(capacity: int = 10) -> tuple[MissionServer, ManualClock]:
+def _server(
+    capacity: int = 10, flavour: Flavour = Flavour.ARDUPILOT
+) -> tuple[MissionServer, ManualClock]:
     clock = ManualClock()
-    return MissionServer({0: capacity, 1: 5, 2: 3}, MissionTiming(1.0, 8.0), clock), clock
+    timing = MissionTiming(1.0, 8.0) if flavour is Flavour.ARDUPILOT else MissionTiming(0.25, 5.0)
+    return MissionServer({0: capacity, 1: 5, 2: 3}, timing, clock, flavour), clock
 
 
 def _only(replies: list, kind: str) -> mav.MAVLink_message:  # type: ignore[type-arg]
@@ -143,15 +146,67 @@ def test_out_of_sequence_item_gets_invalid_sequence_and_the_upload_goes_on() -> 
     assert len(server.items()) == 2
 
 
-def test_duplicate_items_from_a_retry_race_are_harmless() -> None:
-    server, _ = _server()
+def test_ardupilot_refuses_copies_and_acknowledges_an_upload_once() -> None:
+    server, clock = _server()
     server.handle(_count(2))
     assert _only(server.handle(_item(0)), "MISSION_REQUEST_INT").seq == 1
-    assert server.handle(_item(0)) == []  # the copy answering a repeated request
+    # A copy of the item just stored (the answer to a repeated request that crossed it):
+    # MissionItemProtocol::handle_mission_item checks seq first; the upload goes on.
+    copy = _only(server.handle(_item(0)), "MISSION_ACK")
+    assert copy.type == mav.MAV_MISSION_INVALID_SEQUENCE
+    assert _only(server.handle(_item(1)), "MISSION_ACK").type == mav.MAV_MISSION_ACCEPTED
+    # The final item again (our ACK was lost): no upload in progress, ERROR; never a second ACK.
+    assert _only(server.handle(_item(1)), "MISSION_ACK").type == mav.MAV_MISSION_ERROR
+    clock.advance(10.0)
+    assert server.update() == []
+    assert len(server.items()) == 2
+
+
+def test_ardupilot_lets_the_uploader_restart_with_a_new_count() -> None:
+    server, _ = _server()
+    server.handle(_count(3))
+    server.handle(_item(0))
+    assert _only(server.handle(_count(2)), "MISSION_REQUEST_INT").seq == 0
+    server.handle(_item(0))
+    assert _only(server.handle(_item(1)), "MISSION_ACK").type == mav.MAV_MISSION_ACCEPTED
+    assert len(server.items()) == 2
+
+
+def test_px4_ignores_copies_and_acknowledges_the_final_item_again() -> None:
+    server, clock = _server(flavour=Flavour.PX4)
+    # Before any item, a repeated count is taken as a lost first request.
+    assert _only(server.handle(_count(2)), "MISSION_REQUEST_INT").seq == 0
+    assert _only(server.handle(_count(2)), "MISSION_REQUEST_INT").seq == 0
+    assert _only(server.handle(_item(0)), "MISSION_REQUEST_INT").seq == 1
+    assert server.handle(_item(0)) == []  # a copy: ignored, the request stands
+    assert server.handle(_from(_item(1), src=(1, 191))) == []  # not the uploader: ignored
+    # Once items have come, a count again is refused as busy and the upload goes on.
+    assert _only(server.handle(_count(2)), "MISSION_ACK").type == mav.MAV_MISSION_ERROR
+    clock.advance(0.3)
+    assert _only(server.update(), "MISSION_REQUEST_INT").seq == 1  # every 0.25 s
     assert _only(server.handle(_item(1)), "MISSION_ACK").type == mav.MAV_MISSION_ACCEPTED
     # The final item again (our ACK was lost): acknowledged again, nothing changes.
     assert _only(server.handle(_item(1)), "MISSION_ACK").type == mav.MAV_MISSION_ACCEPTED
+    assert _only(server.handle(_item(0)), "MISSION_ACK").type == mav.MAV_MISSION_ERROR
     assert len(server.items()) == 2
+
+
+def test_px4_does_not_acknowledge_the_last_item_of_an_abandoned_upload() -> None:
+    server, clock = _server(flavour=Flavour.PX4)
+    server.handle(_count(3))
+    server.handle(_item(0))
+    clock.advance(5.1)
+    assert _only(server.update(), "MISSION_ACK").type == mav.MAV_MISSION_OPERATION_CANCELLED
+    # A late copy of item 0 is not taken for the end of a complete upload (PX4-Autopilot#28738).
+    assert _only(server.handle(_item(0)), "MISSION_ACK").type == mav.MAV_MISSION_ERROR
+    assert server.items() == ()
+
+
+def test_px4_answers_a_second_uploader_with_error() -> None:
+    server, _ = _server(flavour=Flavour.PX4)
+    server.handle(_count(2))
+    other = _from(mav.MAVLink_mission_count_message(1, 1, 2, 0), src=(1, 191))
+    assert _only(server.handle(other), "MISSION_ACK").type == mav.MAV_MISSION_ERROR
 
 
 def test_count_over_capacity_is_no_space_per_plan_type() -> None:

@@ -2,22 +2,32 @@
 
 Protocol (mavlink.io services/mission): upload is MISSION_COUNT, then the autopilot asks for each
 item with MISSION_REQUEST_INT and ends with MISSION_ACK; download is MISSION_REQUEST_LIST ->
-MISSION_COUNT, the client asks for each item, and ends with its own ACK. Error answers follow
-ArduPilot's MissionItemProtocol.cpp:
+MISSION_COUNT, the client asks for each item, and ends with its own ACK.
 
-- a count over capacity: MAV_MISSION_NO_SPACE, nothing changes;
-- an item whose seq is not the one requested: MAV_MISSION_INVALID_SEQUENCE, the transfer goes on
-  (the client may still send the right item); but a second copy of the item just stored (the
-  answer to a repeated request crossing it) is ignored, and the final item sent again after
-  the upload is re-acknowledged ACCEPTED, as PX4 does (mavlink_mission.cpp);
-- the final MISSION_ACK of an upload is repeated `FINAL_ACK_REPEATS` times, `retry_s` apart,
-  until the uploader sends any other mission message: MAVSDK does not resend the final item
-  (it only waits, 4 x 0.5 s), so a single lost final ACK would otherwise fail its upload;
-- an item from another system/component than the uploader, or a second uploader: DENIED;
-- an item the rover cannot store (command, frame, coordinates): the matching MAV_MISSION_* code
-  and the upload is abandoned;
-- no item for `timeout_s` (ArduPilot 8 s, PX4 5 s): OPERATION_CANCELLED;
-  the request is repeated every `retry_s` (ArduPilot 1 s, PX4 0.25 s) until then.
+Both firmwares answer alike for a count over capacity (NO_SPACE, nothing changes), an item the
+rover cannot store (the matching MAV_MISSION_* code; the upload is abandoned), a download or a
+clear during an upload (DENIED / ERROR), and a stalled upload: the request for the awaited item
+is repeated every `retry_s` and the upload abandoned with OPERATION_CANCELLED after `timeout_s`
+without an item. They differ where a lossy link makes copies and gaps, and the server follows the
+firmware it impersonates (`Flavour`):
+
+situation                                        ArduPilot (GCS_Common.cpp,  PX4
+                                                 MissionItemProtocol.cpp)    (mavlink_mission.cpp)
+request retry / upload timeout                   1 s / 8 s                   0.25 s / 5 s
+item other than the one requested (also a copy   INVALID_SEQUENCE, goes on   ignored
+  of the one just stored)
+item from another node than the uploader         DENIED                      ignored
+MISSION_COUNT from another node while uploading  DENIED                      ERROR
+MISSION_COUNT again from the uploader            the upload restarts         no item yet: item 0
+                                                                             asked again; else
+                                                                             ERROR, goes on
+the final item again after a complete upload     ERROR                       ACCEPTED again
+any other item with no upload in progress        ERROR                       ERROR
+
+Neither repeats its final MISSION_ACK. A client that loses it reports a failed upload (MAVSDK:
+TIMEOUT after 0.5 s x its retries; QGroundControl PlanManager: "vehicle failed to send final
+ack") although the vehicle stored the plan, and the user uploads again, which replaces it; PX4
+also answers a client that sends the final item again.
 
 An upload is written to the store only when complete, so a failed upload loses nothing. Item 0 is
 stored as sent (ArduPilot clients put home there; the companion executes from item 1 for
@@ -35,6 +45,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mav
 
 from companion.clock import Clock
 from sitl_bridge.mavlink.mission_items import MissionItem, check_item, item_from_message
+from sitl_bridge.mavlink.modes import Flavour
 
 __all__ = ["FENCE", "MISSION", "PLAN_TYPES", "RALLY", "MissionServer", "MissionTiming", "Reply"]
 
@@ -44,9 +55,6 @@ MISSION = mav.MAV_MISSION_TYPE_MISSION
 FENCE = mav.MAV_MISSION_TYPE_FENCE
 RALLY = mav.MAV_MISSION_TYPE_RALLY
 PLAN_TYPES = (MISSION, FENCE, RALLY)
-# Repeats of a completed upload's final ACK: two at ArduPilot's 1 s request retry fit inside
-# MAVSDK's 2 s wait after its last item (mavlink_mission_transfer_client.cpp).
-FINAL_ACK_REPEATS = 2
 
 
 @dataclass(frozen=True)
@@ -72,33 +80,31 @@ class _Upload:
     last_request_s: float = 0.0
 
 
-@dataclass
-class _FinalAck:
-    """The final ACK of a completed upload, repeated in case the uploader lost it."""
-
-    partner: tuple[int, int]
-    message: mav.MAVLink_message
-    sent_s: float
-    repeats_left: int = FINAL_ACK_REPEATS
-
-
 class MissionServer:
     """Mission, fence and rally stores with their transfer state machines.
 
     `handle(msg)` answers one received message with the replies for its sender; `update()`
     repeats requests and abandons stalled uploads (call it every loop). Upload is one at a time
-    per plan type, as ArduPilot does.
+    per plan type, as ArduPilot does. `flavour` picks the firmware's answers to copies and gaps
+    (the table of the module docstring).
     """
 
-    def __init__(self, capacity: Mapping[int, int], timing: MissionTiming, clock: Clock) -> None:
+    def __init__(
+        self,
+        capacity: Mapping[int, int],
+        timing: MissionTiming,
+        clock: Clock,
+        flavour: Flavour = Flavour.ARDUPILOT,
+    ) -> None:
         self._capacity = dict(capacity)
         self._timing = timing
         self._clock = clock
+        self._px4 = flavour is Flavour.PX4
         self._stores: dict[int, tuple[MissionItem, ...]] = {t: () for t in PLAN_TYPES}
         self._uploads: dict[int, _Upload] = {}
-        # (uploader, seq of the final item) of each plan type's last complete upload.
+        # (uploader, seq of the final item) of each plan type's last complete upload: PX4
+        # acknowledges that item again (only after a complete upload: PX4-Autopilot#28738).
         self._last_upload: dict[int, tuple[tuple[int, int], int]] = {}
-        self._final_acks: dict[int, _FinalAck] = {}
         self.current_seq = 0
         self.generation = 0  # bumped on every change of the mission store
 
@@ -116,13 +122,6 @@ class MissionServer:
     def handle(self, msg: mav.MAVLink_message) -> list[Reply]:
         kind = msg.get_type()
         mission_type = getattr(msg, "mission_type", MISSION)
-        pending = self._final_acks.get(mission_type)
-        sender = (msg.get_srcSystem(), msg.get_srcComponent())
-        moved_on = kind not in ("MISSION_ITEM_INT", "MISSION_ITEM")
-        if pending is not None and pending.partner == sender and moved_on:
-            # The uploader has moved on (a new transfer, a download): it had our ACK, and a
-            # late copy could be taken as the answer to its next transfer.
-            del self._final_acks[mission_type]
         if mission_type not in PLAN_TYPES:
             # MAV_MISSION_TYPE_ALL is valid only for MISSION_CLEAR_ALL.
             if kind == "MISSION_CLEAR_ALL" and mission_type == mav.MAV_MISSION_TYPE_ALL:
@@ -149,13 +148,6 @@ class MissionServer:
     def update(self) -> list[Reply]:
         now_s = self._clock.now_s()
         out: list[Reply] = []
-        for mission_type, final in list(self._final_acks.items()):
-            if now_s - final.sent_s >= self._timing.retry_s:
-                out.append(Reply(final.message))
-                final.sent_s = now_s
-                final.repeats_left -= 1
-                if final.repeats_left <= 0:
-                    del self._final_acks[mission_type]
         for mission_type, up in list(self._uploads.items()):
             if now_s - up.last_receive_s > self._timing.timeout_s:
                 log.warning(
@@ -176,7 +168,17 @@ class MissionServer:
         partner = (msg.get_srcSystem(), msg.get_srcComponent())
         busy = self._uploads.get(mission_type)
         if busy is not None and busy.partner != partner:
-            return [self._ack(msg, mav.MAV_MISSION_DENIED, mission_type)]
+            refusal = mav.MAV_MISSION_ERROR if self._px4 else mav.MAV_MISSION_DENIED
+            return [self._ack(msg, refusal, mission_type)]
+        now_s = self._clock.now_s()
+        if busy is not None and self._px4:
+            # PX4 takes a repeated count as a lost first request; once items have come it
+            # refuses the count as busy and goes on with the upload it has.
+            busy.last_receive_s = now_s
+            if busy.items:
+                return [self._ack(msg, mav.MAV_MISSION_ERROR, mission_type)]
+            return [self._request_next(busy, now_s)]
+        # ArduPilot lets the uploader restart, with a new count (handle_mission_count).
         if msg.count > self._capacity[mission_type]:
             log.warning(
                 "mission upload of %d items refused: capacity %d",
@@ -189,7 +191,6 @@ class MissionServer:
             self._uploads.pop(mission_type, None)
             self._commit(mission_type, ())
             return [self._ack(msg, mav.MAV_MISSION_ACCEPTED, mission_type)]
-        now_s = self._clock.now_s()
         self._last_upload.pop(mission_type, None)
         up = _Upload(mission_type, msg.count, partner, last_receive_s=now_s)
         self._uploads[mission_type] = up
@@ -199,20 +200,17 @@ class MissionServer:
         up = self._uploads.get(mission_type)
         sender = (msg.get_srcSystem(), msg.get_srcComponent())
         if up is None:
-            last = self._last_upload.get(mission_type)
-            if last is not None and last == (sender, msg.seq):
+            if self._px4 and self._last_upload.get(mission_type) == (sender, msg.seq):
                 # The final item again: the uploader lost our ACK (PX4 re-acknowledges).
                 return [self._ack(msg, mav.MAV_MISSION_ACCEPTED, mission_type)]
-            # An item nobody asked for (ArduPilot answers the same way).
+            # No upload in progress (ArduPilot: also for a repeated final item).
             return [self._ack(msg, mav.MAV_MISSION_ERROR, mission_type)]
-        if msg.seq == len(up.items) - 1 and sender == up.partner:
-            # A second copy of the item just stored, sent in answer to a repeated request
-            # that crossed it on the wire: ignored, as PX4 does (an INVALID_SEQUENCE here
-            # would make MAVSDK abandon a healthy upload).
+        if self._px4 and (msg.seq != len(up.items) or sender != up.partner):
+            # PX4 drops an unexpected item and keeps asking for the one it awaits.
             return []
         if msg.seq != len(up.items):
             return [self._ack(msg, mav.MAV_MISSION_INVALID_SEQUENCE, mission_type)]
-        if (msg.get_srcSystem(), msg.get_srcComponent()) != up.partner:
+        if sender != up.partner:
             return [self._ack(msg, mav.MAV_MISSION_DENIED, mission_type)]
         item = item_from_message(msg)
         result = check_item(item)
@@ -234,9 +232,7 @@ class MissionServer:
             del self._uploads[mission_type]
             self._last_upload[mission_type] = (up.partner, up.count - 1)
             self._commit(mission_type, tuple(up.items))
-            final = self._ack(msg, mav.MAV_MISSION_ACCEPTED, mission_type)
-            self._final_acks[mission_type] = _FinalAck(up.partner, final.message, now_s)
-            return [final]
+            return [self._ack(msg, mav.MAV_MISSION_ACCEPTED, mission_type)]
         return [self._request_next(up, now_s)]
 
     def _request_next(self, up: _Upload, now_s: float) -> Reply:
