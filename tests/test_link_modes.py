@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import pytest
 
 from companion.link.modes import (
@@ -12,6 +14,9 @@ from companion.link.modes import (
     decode_mode,
     flavour_from_autopilot,
 )
+from sitl_bridge.drone import modes as drone_modes
+from sitl_bridge.mavlink import modes as bridge_modes
+from sitl_bridge.mavlink.modes import Flavour as BridgeFlavour
 
 
 def test_flavour_from_heartbeat_autopilot_field() -> None:
@@ -63,3 +68,39 @@ def test_custom_mode_round_trip(flavour: Flavour, mode: Mode) -> None:
 def test_unknown_mode_request_is_a_typed_error() -> None:
     with pytest.raises(ModeError, match="generic"):
         custom_mode_for(Flavour.GENERIC, Mode.AUTO)
+
+
+# --- the bridge's tables (rover and drone share their lookups) --------------------------------
+
+
+@pytest.mark.parametrize("flavour", list(BridgeFlavour))
+def test_the_companion_decodes_every_rover_mode_the_bridge_reports(flavour: BridgeFlavour) -> None:
+    companion_flavour = Flavour.ARDUPILOT if flavour is BridgeFlavour.ARDUPILOT else Flavour.PX4
+    for mode in bridge_modes.modes(flavour):
+        assert bridge_modes.mode_by_custom(flavour, mode.custom_mode) == mode
+        assert bridge_modes.mode_by_name(flavour, mode.name.lower()) == mode
+        assert decode_mode(companion_flavour, mode.custom_mode).name == mode.name
+
+
+@pytest.mark.parametrize(
+    ("by_custom", "owner"),
+    [(bridge_modes.mode_by_custom, "px4"), (drone_modes.copter_mode_by_custom, "px4 copter")],
+)
+def test_px4_auto_without_sub_mode_reads_as_loiter_for_rover_and_drone(
+    by_custom: Callable[[BridgeFlavour, int], bridge_modes.TableMode], owner: str
+) -> None:
+    auto = bridge_modes.px4_custom_mode(4)
+    assert by_custom(BridgeFlavour.PX4, auto).name == "AUTO.LOITER"
+    with pytest.raises(bridge_modes.ModeError, match=f"^{owner} has no custom_mode"):
+        by_custom(BridgeFlavour.PX4, bridge_modes.px4_custom_mode(9))
+
+
+def test_copter_tables_find_by_name_and_role_and_refuse_unknown_names() -> None:
+    for flavour in BridgeFlavour:
+        for mode in drone_modes.copter_modes(flavour):
+            assert drone_modes.copter_mode_by_name(flavour, mode.name) == mode
+            assert drone_modes.copter_mode_by_custom(flavour, mode.custom_mode) == mode
+    land = drone_modes.copter_mode_for_role(BridgeFlavour.ARDUPILOT, drone_modes.CopterRole.LAND)
+    assert (land.name, land.custom_mode) == ("LAND", 9)
+    with pytest.raises(bridge_modes.ModeError, match="ardupilot copter has no mode 'HOLD'"):
+        drone_modes.copter_mode_by_name(BridgeFlavour.ARDUPILOT, "HOLD")

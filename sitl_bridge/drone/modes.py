@@ -14,7 +14,8 @@ from dataclasses import dataclass
 
 from pymavlink.dialects.v20 import common as mav
 
-from sitl_bridge.mavlink.modes import Flavour, ModeError
+from sitl_bridge.mavlink.modes import Flavour, find_by_custom, find_by_name
+from sitl_bridge.mavlink.modes import px4_custom_mode as _px4
 
 __all__ = [
     "CopterMode",
@@ -72,10 +73,6 @@ _ARDUCOPTER: tuple[CopterMode, ...] = (
 )
 
 
-def _px4(main: int, sub: int = 0) -> int:
-    return (main << 16) | (sub << 24)
-
-
 _PX4: tuple[CopterMode, ...] = (
     CopterMode("MANUAL", _px4(1), CopterRole.OTHER, _MANUAL),
     CopterMode("ALTCTL", _px4(2), CopterRole.OTHER, _MANUAL),
@@ -117,22 +114,12 @@ def copter_modes(flavour: Flavour) -> tuple[CopterMode, ...]:
 
 
 def copter_mode_by_name(flavour: Flavour, name: str) -> CopterMode:
-    for mode in _TABLES[flavour]:
-        if mode.name == name.upper():
-            return mode
-    raise ModeError(f"{flavour.value} copter has no mode {name!r}")
+    return find_by_name(_TABLES[flavour], name, f"{flavour.value} copter")
 
 
 def copter_mode_by_custom(flavour: Flavour, custom_mode: int) -> CopterMode:
     """The mode a custom_mode selects; PX4's AUTO without sub-mode reads as AUTO.LOITER."""
-    if flavour is Flavour.PX4 and custom_mode == _px4(4):
-        custom_mode = _px4(4, 3)
-    for mode in _TABLES[flavour]:
-        if mode.custom_mode == custom_mode:
-            return mode
-    raise ModeError(
-        f"{flavour.value} copter has no custom_mode {custom_mode} (0x{custom_mode:08x})"
-    )
+    return find_by_custom(_TABLES[flavour], flavour, custom_mode, f"{flavour.value} copter")
 
 
 def copter_mode_for_role(flavour: Flavour, role: CopterRole) -> CopterMode:

@@ -12,7 +12,9 @@ Each mode has a *role*, the only thing the rest of the bridge needs: what the ro
 from __future__ import annotations
 
 import enum
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Protocol, TypeVar
 
 from pymavlink.dialects.v20 import common as mav
 
@@ -21,11 +23,15 @@ __all__ = [
     "Mode",
     "ModeError",
     "Role",
+    "TableMode",
     "base_mode_flags",
+    "find_by_custom",
+    "find_by_name",
     "mode_by_custom",
     "mode_by_name",
     "mode_for_role",
     "modes",
+    "px4_custom_mode",
 ]
 
 
@@ -90,8 +96,12 @@ _ARDUPILOT: tuple[Mode, ...] = (
 )
 
 
-def _px4(main: int, sub: int = 0) -> int:
+def px4_custom_mode(main: int, sub: int = 0) -> int:
+    """PX4's custom_mode word: main mode in byte 2, sub-mode in byte 3 (px4_custom_mode.h)."""
     return (main << 16) | (sub << 24)
+
+
+_px4 = px4_custom_mode
 
 
 # PX4 (px4_custom_mode.h); base flags as PX4's commander reports them (pymavlink's px4_map).
@@ -136,26 +146,48 @@ def modes(flavour: Flavour) -> tuple[Mode, ...]:
     return _TABLES[flavour]
 
 
-def mode_by_name(flavour: Flavour, name: str) -> Mode:
+class TableMode(Protocol):
+    """A row of a mode table (the rover's `Mode`, the drone's `CopterMode`)."""
+
+    @property
+    def name(self) -> str: ...
+
+    @property
+    def custom_mode(self) -> int: ...
+
+
+M = TypeVar("M", bound=TableMode)
+
+
+def find_by_name(table: Sequence[M], name: str, owner: str) -> M:
+    """The row named `name` (any case); `owner` names the vehicle in the error."""
     wanted = name.upper()
-    for mode in _TABLES[flavour]:
+    for mode in table:
         if mode.name == wanted:
             return mode
-    raise ModeError(f"{flavour.value} has no mode {name!r}")
+    raise ModeError(f"{owner} has no mode {name!r}")
 
 
-def mode_by_custom(flavour: Flavour, custom_mode: int) -> Mode:
-    """The mode a SET_MODE/DO_SET_MODE custom_mode selects.
+def find_by_custom(table: Sequence[M], flavour: Flavour, custom_mode: int, owner: str) -> M:
+    """The row a SET_MODE/DO_SET_MODE custom_mode selects.
 
     PX4 clients send main mode AUTO without a sub-mode (or sub 0) to mean "keep the current
-    auto sub-mode"; the bridge reads it as AUTO.LOITER, as commander does when no mission runs.
+    auto sub-mode"; it reads as AUTO.LOITER, as commander does when no mission runs.
     """
     if flavour is Flavour.PX4 and custom_mode == _px4(4):
         custom_mode = _px4(4, 3)
-    for mode in _TABLES[flavour]:
+    for mode in table:
         if mode.custom_mode == custom_mode:
             return mode
-    raise ModeError(f"{flavour.value} has no custom_mode {custom_mode} (0x{custom_mode:08x})")
+    raise ModeError(f"{owner} has no custom_mode {custom_mode} (0x{custom_mode:08x})")
+
+
+def mode_by_name(flavour: Flavour, name: str) -> Mode:
+    return find_by_name(_TABLES[flavour], name, flavour.value)
+
+
+def mode_by_custom(flavour: Flavour, custom_mode: int) -> Mode:
+    return find_by_custom(_TABLES[flavour], flavour, custom_mode, flavour.value)
 
 
 def mode_for_role(flavour: Flavour, role: Role) -> Mode:
