@@ -202,6 +202,18 @@ def test_px4_does_not_acknowledge_the_last_item_of_an_abandoned_upload() -> None
     assert server.items() == ()
 
 
+def test_px4_counts_an_ignored_copy_from_the_uploader_as_a_sign_of_life() -> None:
+    server, clock = _server(flavour=Flavour.PX4)
+    server.handle(_count(3))
+    server.handle(_item(0))
+    clock.advance(4.0)
+    assert server.handle(_item(0)) == []
+    clock.advance(4.0)  # 8 s since item 0, 4 s since its copy: inside PX4's 5 s
+    assert all(r.message.get_type() == "MISSION_REQUEST_INT" for r in server.update())
+    clock.advance(1.1)
+    assert _only(server.update(), "MISSION_ACK").type == mav.MAV_MISSION_OPERATION_CANCELLED
+
+
 def test_px4_answers_a_second_uploader_with_error() -> None:
     server, _ = _server(flavour=Flavour.PX4)
     server.handle(_count(2))

@@ -206,7 +206,10 @@ class MissionServer:
             # No upload in progress (ArduPilot: also for a repeated final item).
             return [self._ack(msg, mav.MAV_MISSION_ERROR, mission_type)]
         if self._px4 and (msg.seq != len(up.items) or sender != up.partner):
-            # PX4 drops an unexpected item and keeps asking for the one it awaits.
+            # PX4 drops an unexpected item and keeps asking for the one it awaits; one from
+            # the uploader still shows the uploader alive (_time_last_recv).
+            if sender == up.partner:
+                up.last_receive_s = self._clock.now_s()
             return []
         if msg.seq != len(up.items):
             return [self._ack(msg, mav.MAV_MISSION_INVALID_SEQUENCE, mission_type)]
