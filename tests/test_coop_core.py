@@ -19,6 +19,7 @@ from companion.coop.core import (
     step,
 )
 from companion.coop.params import CoopParams
+from companion.mission.fence import Circle, Fence, Polygon, path_inside
 from companion.params import defaults, load_named
 from companion.params.loader import replace_value
 from companion.params.schema import ParamError
@@ -59,10 +60,36 @@ def test_min_time_point_is_reached_by_both_at_once_and_no_point_on_the_line_is_s
         assert max(geo.distance_m(r, q) / vr, geo.distance_m(d, q) / vd) >= t - 1e-6
 
 
-def test_standoff_point_and_fence_clamp() -> None:
+# The autopilot's fence as the companion builds it: a 30 m square keep-in zone about home
+# (north and east from -30 m to 30 m) with a 4 m exclusion circle at (15, 15).
+SQUARE = Polygon(((-30.0, -30.0), (30.0, -30.0), (30.0, 30.0), (-30.0, 30.0)), True)
+FENCE = Fence((SQUARE,), (Circle((15.0, 15.0), 4.0, False),))
+
+
+def test_standoff_point() -> None:
     assert geo.standoff_point((0.0, 0.0), (10.0, 0.0), 3.0) == pytest.approx((7.0, 0.0))
     assert geo.standoff_point((0.0, 0.0), (2.0, 0.0), 3.0) == (0.0, 0.0)
-    assert geo.clamp_to_circle((600.0, 800.0), (0.0, 0.0), 100.0) == pytest.approx((60.0, 80.0))
+
+
+def test_fenced_keeps_a_point_inside_and_moves_one_outside_back_to_the_edge() -> None:
+    assert geo.fenced(FENCE, (0.0, 0.0), (20.0, -5.0)) == ((20.0, -5.0), False)
+    assert geo.fenced(Fence(), (0.0, 0.0), (500.0, 0.0)) == ((500.0, 0.0), False)
+    moved, was_moved = geo.fenced(FENCE, (0.0, 0.0), (60.0, 0.0))
+    assert was_moved and moved is not None
+    assert moved == pytest.approx((30.0, 0.0), abs=1e-6) and moved[0] <= 30.0
+    # A path through the exclusion circle stops short of it.
+    moved, was_moved = geo.fenced(FENCE, (0.0, 0.0), (25.0, 25.0))
+    assert was_moved and moved is not None
+    assert math.dist(moved, (15.0, 15.0)) == pytest.approx(4.0, abs=1e-6)
+    assert geo.fenced(FENCE, (40.0, 0.0), (0.0, 0.0)) == (None, True)  # the anchor outside
+
+
+@given(coord, coord)
+def test_a_fenced_point_and_its_path_from_the_rover_are_always_in_the_fence(
+    n: float, e: float
+) -> None:
+    p, _ = geo.fenced(FENCE, (-10.0, 5.0), (n, e))
+    assert p is not None and path_inside(FENCE, (-10.0, 5.0), p)
 
 
 def _inputs(
@@ -124,7 +151,7 @@ def test_drone_follows_rover_with_offset_height_and_the_rovers_velocity() -> Non
     assert out.rover_target_ne_m is None
 
 
-def test_drone_heights_are_kept_between_the_floor_and_the_fence_ceiling() -> None:
+def test_drone_heights_are_kept_between_the_floor_and_the_ceiling() -> None:
     low = replace_value(P, "follow.drone_height_m", 2.0)
     _, out = step(start(Behaviour.DRONE_FOLLOWS_ROVER, 0.0), _inputs(ROVER, DRONE), low)
     assert out.drone_target is not None
@@ -135,10 +162,35 @@ def test_drone_heights_are_kept_between_the_floor_and_the_fence_ceiling() -> Non
     assert out.drone_target.height_m == P.safety.fence_alt_max_m
 
 
-def test_targets_stay_inside_the_fence() -> None:
-    far = VehicleFix(1000.0, 0.0, 10.0)
-    _, out = step(start(Behaviour.MEET_MIDPOINT, 0.0), _inputs(VehicleFix(600.0, 0.0), far), P)
-    assert out.rover_target_ne_m == pytest.approx((P.safety.fence_radius_m, 0.0))
+def test_a_meeting_point_outside_the_fence_is_moved_inside_said_once_the_drone_aims_there() -> None:
+    far = VehicleFix(100.0, 0.0, 10.0)  # midpoint (50, 0): outside the 30 m square
+    state = start(Behaviour.MEET_MIDPOINT, 0.0)
+    state, out = step(state, CoopInputs(1.0, ROVER, far, 0.0, 0.0, FENCE), P)
+    assert out.rover_target_ne_m == pytest.approx((30.0, 0.0), abs=1e-6)
+    assert out.meeting_point_ne_m == out.rover_target_ne_m
+    assert out.drone_target is not None and out.drone_target.velocity_ne_mps is not None
+    assert out.drone_target.velocity_ne_mps[0] < 0.0  # toward the moved point, south
+    assert [t for _, t in out.texts if "fence" in t] == [
+        "coop: target outside the fence, moved inside"
+    ]
+    state, out = step(state, CoopInputs(1.1, ROVER, far, 0.0, 0.0, FENCE), P)
+    assert not out.texts and state.fence_moved  # said once, not every update
+
+
+def test_drone_follows_rover_keeps_the_drone_over_the_fence_too() -> None:
+    p = replace_value(P, "follow.drone_offset_north_m", 20.0)
+    edge = VehicleFix(25.0, 0.0)
+    inputs = CoopInputs(1.0, edge, DRONE, 0.0, 0.0, FENCE)
+    _, out = step(start(Behaviour.DRONE_FOLLOWS_ROVER, 0.0), inputs, p)
+    assert out.drone_target is not None and out.drone_target.position_ne_m is not None
+    assert out.drone_target.position_ne_m == pytest.approx((30.0, 0.0), abs=1e-6)
+
+
+def test_a_rover_outside_the_fence_refuses_the_behaviour_and_holds() -> None:
+    inputs = CoopInputs(1.0, VehicleFix(40.0, 0.0), DRONE, 0.0, 0.0, FENCE)
+    state, out = step(start(Behaviour.MEET_MIN_TIME, 0.0), inputs, P)
+    assert state.behaviour is Behaviour.OFF and out.rover_hold and out.drone_target is None
+    assert "rover outside the fence" in out.texts[-1][1]
 
 
 def test_a_drone_behaviour_does_not_start_below_the_altitude_floor() -> None:

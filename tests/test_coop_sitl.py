@@ -1,9 +1,11 @@
 """Acceptance of the cooperative behaviours in SITL (planar rover, simulated ArduCopter, lockstep).
 
-The rover is driven by the companion process, the drone by its simulated autopilot; the coop
-runner is the Pi's ground station for both (tests/test_coop_support.py). One world serves the
-behaviour tests in turn (each first puts the drone where it needs it); tests that need a world
-of their own are in tests/test_coop_sitl_alone.py. Times are simulated seconds.
+The companion runs the cooperation over its second link, to the drone (tests/test_coop_support.py);
+the test is a ground station that starts and stops behaviours by COMMAND_LONG to the companion
+and watches both vehicles. One world serves the behaviour tests in turn (each first puts the
+drone where it needs it); tests that need a world of their own are in
+tests/test_coop_sitl_alone.py. Times are simulated seconds; meeting times are the companion's
+own (its `coop: met in T s` STATUSTEXT, from the command to the meeting on its clock).
 """
 
 from __future__ import annotations
@@ -13,10 +15,18 @@ from collections.abc import Iterator
 
 import numpy as np
 import pytest
-from test_coop_support import CoopSitl, coop_sitl, separation_m
+from test_coop_support import CoopSitl, coop_sitl, met_figures
 
 from companion.coop import geometry as geo
-from companion.coop.core import Behaviour, DroneTarget
+from companion.coop.core import DroneTarget
+from companion.coop.service import (
+    MAV_CMD_COOP,
+    MAV_CMD_DO_FOLLOW,
+    MAV_RESULT_ACCEPTED,
+    MAV_RESULT_DENIED,
+    MAV_RESULT_UNSUPPORTED,
+    CoopCommand,
+)
 
 pytestmark = pytest.mark.sim
 
@@ -27,7 +37,7 @@ ROVER_GUIDED = 15
 
 
 def _rover_mode(sitl: CoopSitl) -> int | None:
-    hb = sitl.runner.rover.heartbeat
+    hb = sitl.rover.heartbeat
     return hb.custom_mode if hb is not None else None
 
 
@@ -40,70 +50,95 @@ def world(tmp_path_factory: pytest.TempPathFactory) -> Iterator[CoopSitl]:
 
 def _place_drone(sitl: CoopSitl, north_m: float, east_m: float) -> None:
     """Stop any behaviour and hover the drone at (north, east) from the rover."""
-    runner = sitl.runner
-    runner.start(Behaviour.OFF)
-    ref = runner.reference
-    rover = runner.rover.fix(ref) if ref else None
+    assert sitl.coop(CoopCommand.STOP) == MAV_RESULT_ACCEPTED
+    ref = sitl.reference
+    rover = sitl.rover.fix(ref) if ref else None
     assert ref is not None and rover is not None
     spot = (rover.north_m + north_m, rover.east_m + east_m)
 
     def there() -> bool:
-        d = runner.drone.fix(ref)
+        d = sitl.drone.fix(ref)
         return d is not None and math.dist(d.ne, spot) < 0.1 and d.ground_speed_mps < 0.05
 
     t_end = sitl.clock.now_s() + 40.0
     while not there() and sitl.clock.now_s() < t_end:
-        runner.drone.send_drone_target(ref, DroneTarget(spot, HEIGHT_M, None))
+        sitl.drone.send_drone_target(ref, DroneTarget(spot, HEIGHT_M, None))
         sitl.wait(0.2)
     assert there(), f"drone did not reach {spot}"
 
 
-def _meet(sitl: CoopSitl, behaviour: Behaviour) -> tuple[float, float, float]:
+def meet(sitl: CoopSitl, code: CoopCommand) -> tuple[float, float, float]:
     """(meeting time, separation when met, predicted time) of a meeting from 40 m."""
-    runner = sitl.runner
     _place_drone(sitl, START_DISTANCE_M, 0.0)
-    ref = runner.reference
+    ref = sitl.reference
     assert ref is not None
-    rover, drone = runner.rover.fix(ref), runner.drone.fix(ref)
+    rover, drone = sitl.rover.fix(ref), sitl.drone.fix(ref)
     assert rover is not None and drone is not None
-    v = runner.params.vehicles
-    plan = geo.midpoint_time_s if behaviour is Behaviour.MEET_MIDPOINT else geo.min_time_s
+    v = sitl.params.vehicles
+    plan = geo.midpoint_time_s if code is CoopCommand.MEET_MIDPOINT else geo.min_time_s
     predicted = plan(rover.ne, drone.ne, v.rover_speed_mps, v.drone_speed_mps)
-    t0 = sitl.clock.now_s()
-    texts = len(runner.texts)
-    runner.start(behaviour)
-    sitl.run_until(lambda: any("met in" in text for _, text in runner.texts[texts:]), 120.0)
-    met = [t for t, text in runner.texts[texts:] if "met in" in text]
-    assert met, f"{behaviour.value}: never met; texts {runner.texts[texts:]}"
-    separation = separation_m(runner)
+    n = len(sitl.texts)
+    assert sitl.coop(code) == MAV_RESULT_ACCEPTED
+    sitl.run_until(lambda: bool(sitl.said("met in", n)), 120.0)
+    met = sitl.said("met in", n)
+    assert met, f"{code.name}: never met; texts {sitl.texts[n:]}"
+    took_s, separation = met_figures(met[0][1])
     sitl.wait(3.0)  # and both stay met
-    assert separation_m(runner) <= 1.0
-    return met[0] - t0, separation, predicted
+    assert sitl.separation_m() <= 1.0
+    assert not sitl.said("stopped", n), sitl.texts[n:]
+    return took_s, separation, predicted
 
 
 def test_meet_at_midpoint_from_40_m_within_20_percent_of_the_geometric_time(
     world: CoopSitl,
 ) -> None:
-    took_s, separation, predicted = _meet(world, Behaviour.MEET_MIDPOINT)
+    took_s, separation, predicted = meet(world, CoopCommand.MEET_MIDPOINT)
     print(
         f"midpoint: met in {took_s:.1f} s (predicted {predicted:.1f} s), {separation:.2f} m apart"
     )
     assert separation <= 1.0
     assert abs(took_s - predicted) <= 0.2 * predicted
+    assert _rover_mode(world) == ROVER_HOLD  # met: the rover holds
 
 
 def test_meet_in_minimum_time_at_least_3x_faster_than_the_midpoint(world: CoopSitl) -> None:
-    v = world.runner.params.vehicles
+    v = world.params.vehicles
     midpoint_s = geo.midpoint_time_s(
         (0, 0), (START_DISTANCE_M, 0), v.rover_speed_mps, v.drone_speed_mps
     )
-    took_s, separation, predicted = _meet(world, Behaviour.MEET_MIN_TIME)
+    took_s, separation, predicted = meet(world, CoopCommand.MEET_MIN_TIME)
     print(
         f"minimum time: met in {took_s:.1f} s (predicted {predicted:.1f} s), {separation:.2f} m "
         f"apart; {midpoint_s / took_s:.1f}x faster than the midpoint's {midpoint_s:.1f} s"
     )
     assert separation <= 1.0
     assert midpoint_s / took_s >= 3.0
+
+
+def test_a_gcs_starts_and_stops_behaviours_by_command_long_with_the_protocols_acks(
+    world: CoopSitl,
+) -> None:
+    drone_sysid = world.params.vehicles.drone_sysid
+    cases = [
+        (MAV_CMD_DO_FOLLOW, drone_sysid, MAV_RESULT_ACCEPTED, "rover_follows_drone started"),
+        (MAV_CMD_DO_FOLLOW, 0, MAV_RESULT_ACCEPTED, "rover_follows_drone stopped"),
+        (MAV_CMD_DO_FOLLOW, 7, MAV_RESULT_DENIED, None),  # no link to system 7
+        (MAV_CMD_COOP, CoopCommand.DRONE_FOLLOWS_ROVER, MAV_RESULT_ACCEPTED,
+         "drone_follows_rover started"),
+        (MAV_CMD_COOP, CoopCommand.MEET_MIDPOINT, MAV_RESULT_ACCEPTED, "meet_midpoint started"),
+        (MAV_CMD_COOP, 9, MAV_RESULT_UNSUPPORTED, None),  # names no behaviour
+        (MAV_CMD_COOP, CoopCommand.STOP, MAV_RESULT_ACCEPTED, "meet_midpoint stopped"),
+    ]  # fmt: skip
+    for command, param1, result, text in cases:
+        n = len(world.texts)
+        assert world.command(command, float(param1)) == result, (command, param1)
+        if text is not None:
+            world.run_until(lambda n=n, text=text: bool(world.said(text, n)), 2.0)
+            assert world.said(text, n), (text, world.texts[n:])
+    # The switch from following to the meeting was said as such.
+    assert world.said("drone_follows_rover stopped: switching to meet_midpoint")
+    world.wait(0.5)
+    assert _rover_mode(world) == ROVER_HOLD  # stopped: the rover holds
 
 
 def _square(side_m: float, s_m: float, origin: geo.Point) -> tuple[geo.Point, geo.Point]:
@@ -123,59 +158,59 @@ def _square(side_m: float, s_m: float, origin: geo.Point) -> tuple[geo.Point, ge
 def test_drone_follows_rover_round_a_square_with_distance_error_rms_under_half_a_metre(
     world: CoopSitl,
 ) -> None:
-    runner = world.runner
     _place_drone(world, 2.0, 2.0)
-    ref = runner.reference
-    rover = runner.rover.fix(ref) if ref else None
+    ref = world.reference
+    rover = world.rover.fix(ref) if ref else None
     assert ref is not None and rover is not None
-    runner.start(Behaviour.DRONE_FOLLOWS_ROVER)
-    world.run_until(lambda: separation_m(runner) < 0.2, 20.0)
-    hb = runner.rover.heartbeat
+    n = len(world.texts)
+    assert world.coop(CoopCommand.DRONE_FOLLOWS_ROVER) == MAV_RESULT_ACCEPTED
+    world.run_until(lambda: world.separation_m() < 0.2, 20.0)
+    hb = world.rover.heartbeat
     assert hb is not None
-    runner.rover.set_mode(hb.flavour, ROVER_GUIDED)  # the leader is driven from outside
-    world.run_until(lambda: hb is not None and _rover_mode(world) == ROVER_GUIDED, 3.0)
+    world.rover.set_mode(hb.flavour, ROVER_GUIDED)  # the leader is driven from the GCS
+    world.run_until(lambda: _rover_mode(world) == ROVER_GUIDED, 3.0)
     side = 4.0
     errors: list[float] = []
     origin = rover.ne
     for corner in [(side, 0.0), (side, side), (0.0, side), (0.0, 0.0)]:
         c = (origin[0] + corner[0], origin[1] + corner[1])
-        runner.rover.send_ground_target(ref, *c, 191)
+        world.rover.send_ground_target(ref, *c, 191)
 
         def reached(c: geo.Point = c) -> bool:
-            fix = runner.rover.fix(ref)
+            fix = world.rover.fix(ref)
             return fix is not None and math.dist(fix.ne, c) < 0.6
 
         t_end = world.clock.now_s() + 40.0
         while not reached() and world.clock.now_s() < t_end:
             world.wait(0.1)
-            errors.append(separation_m(runner))  # the offset is zero: right over the rover
+            errors.append(world.separation_m())  # the offset is zero: right over the rover
         assert reached(), f"rover did not reach {c}"
     rms = float(np.sqrt(np.mean(np.square(errors))))
     print(f"drone follows rover: distance error RMS {rms:.2f} m over {len(errors)} samples")
-    assert runner.state.behaviour is Behaviour.DRONE_FOLLOWS_ROVER, runner.texts
+    assert not world.said("stopped", n), world.texts[n:]
     assert rms <= 0.5
 
 
 def test_rover_follows_drone_round_a_square_with_distance_error_rms_under_half_a_metre(
     world: CoopSitl,
 ) -> None:
-    runner = world.runner
-    standoff = runner.params.follow.standoff_m
+    standoff = world.params.follow.standoff_m
     _place_drone(world, standoff, 0.0)
-    ref = runner.reference
-    drone = runner.drone.fix(ref) if ref else None
+    ref = world.reference
+    drone = world.drone.fix(ref) if ref else None
     assert ref is not None and drone is not None
-    runner.start(Behaviour.ROVER_FOLLOWS_DRONE)
+    n = len(world.texts)
+    assert world.command(MAV_CMD_DO_FOLLOW, float(world.params.vehicles.drone_sysid)) == 0
     speed, side = 0.35, 4.0
     t0 = world.clock.now_s()
     errors: list[float] = []
     while world.clock.now_s() - t0 < 4 * side / speed:
         p, d = _square(side, (world.clock.now_s() - t0) * speed, drone.ne)
-        runner.drone.send_drone_target(ref, DroneTarget(p, HEIGHT_M, (d[0] * speed, d[1] * speed)))
+        world.drone.send_drone_target(ref, DroneTarget(p, HEIGHT_M, (d[0] * speed, d[1] * speed)))
         world.wait(0.1)
         if world.clock.now_s() - t0 > 3.0:  # after convergence
-            errors.append(separation_m(runner) - standoff)
+            errors.append(world.separation_m() - standoff)
     rms = float(np.sqrt(np.mean(np.square(errors))))
     print(f"rover follows drone: distance error RMS {rms:.2f} m over {len(errors)} samples")
-    assert runner.state.behaviour is Behaviour.ROVER_FOLLOWS_DRONE, runner.texts
+    assert not world.said("stopped", n), world.texts[n:]
     assert rms <= 0.5

@@ -8,10 +8,15 @@ import csv
 from pathlib import Path
 
 import pytest
-from test_coop_sitl import HEIGHT_M, ROVER_HOLD, _meet
+from test_coop_sitl import HEIGHT_M, ROVER_HOLD, meet
 from test_coop_support import coop_sitl
 
-from companion.coop.core import Behaviour
+from companion.coop.service import (
+    MAV_RESULT_ACCEPTED,
+    MAV_RESULT_DENIED,
+    PX4_OFFBOARD,
+    CoopCommand,
+)
 
 pytestmark = pytest.mark.sim
 
@@ -19,9 +24,9 @@ pytestmark = pytest.mark.sim
 def test_meeting_in_minimum_time_with_a_px4_drone_in_offboard(tmp_path: Path) -> None:
     with coop_sitl(tmp_path, drone_autopilot="px4") as sitl:
         sitl.prepare(HEIGHT_M)
-        took_s, separation, predicted = _meet(sitl, Behaviour.MEET_MIN_TIME)
-        hb = sitl.runner.drone.heartbeat
-        assert hb is not None and hb.custom_mode == 6 << 16  # OFFBOARD, entered by the runner
+        took_s, separation, predicted = meet(sitl, CoopCommand.MEET_MIN_TIME)
+        hb = sitl.drone.heartbeat
+        assert hb is not None and hb.custom_mode == PX4_OFFBOARD  # entered by the companion
     print(f"minimum time, PX4 drone: met in {took_s:.1f} s (predicted {predicted:.1f} s)")
     assert separation <= 1.0
     assert took_s <= 1.5 * predicted
@@ -29,40 +34,43 @@ def test_meeting_in_minimum_time_with_a_px4_drone_in_offboard(tmp_path: Path) ->
 
 def test_drone_link_lost_mid_rendezvous_rover_holds_within_1_s_and_says_so(tmp_path: Path) -> None:
     with coop_sitl(tmp_path) as sitl:
-        runner = sitl.runner
         sitl.prepare(HEIGHT_M)
-        runner.start(Behaviour.MEET_MIDPOINT)
-        ref = runner.reference
+        assert sitl.coop(CoopCommand.MEET_MIDPOINT) == MAV_RESULT_ACCEPTED
+        ref = sitl.reference
         assert ref is not None
 
         def driving() -> bool:
-            fix = runner.rover.fix(ref)
+            fix = sitl.rover.fix(ref)
             return fix is not None and fix.ground_speed_mps > 0.4
 
         sitl.run_until(driving, 10.0)
         assert driving()
         sitl.relay.cut()
-        t_cut = sitl.relay.last_time_boot_s  # the drone's last word, simulated time
+        t_cut = sitl.relay.last_time_boot_s  # the drone's last word to the companion
         samples: list[tuple[float, float]] = []
         while sitl.clock.now_s() < t_cut + 3.0:
             sitl.wait(0.05)
-            fix = runner.rover.fix(ref)
+            fix = sitl.rover.fix(ref)
             assert fix is not None
             samples.append((sitl.clock.now_s(), fix.ground_speed_mps))
-        said = [t for t, text in runner.texts if "drone link lost" in text]
+        said = sitl.said("drone link lost")
+        assert said, sitl.texts
         stopped = next(t for t, speed in samples if speed < 0.05)
         # The companion's own log: when it stopped driving (goal hold, speed command 0).
         with (sitl.run_dir / "run.csv").open() as f:
             rows = [r for r in csv.DictReader(f) if float(r["t_s"]) > t_cut]
         held = next(float(r["t_s"]) for r in rows if r["goal"] == "hold")
-        hb = runner.rover.heartbeat
+        hb = sitl.rover.heartbeat
         print(
-            f"drone link cut at {t_cut:.2f} s: said so at {said[0]:.2f} s, companion holds at "
-            f"{held:.2f} s, rover at rest at {stopped:.2f} s"
+            f"drone link cut at {t_cut:.2f} s: said so at {said[0][0]:.2f} s, companion holds "
+            f"at {held:.2f} s, rover at rest at {stopped:.2f} s"
         )
-        assert said[0] - t_cut <= 1.0
+        assert said[0][0] - t_cut <= 1.0
         assert held - t_cut <= 1.0
         assert stopped - t_cut <= 1.0 + 0.5  # braking from 0.5 m/s after the hold
         assert hb is not None and hb.custom_mode == ROVER_HOLD
         assert all(speed < 0.05 for t, speed in samples if t >= stopped)
-        assert runner.state.behaviour is Behaviour.OFF
+        # With the drone link down a new behaviour is refused, and said so.
+        assert sitl.coop(CoopCommand.MEET_MIN_TIME) == MAV_RESULT_DENIED
+        sitl.wait(0.3)
+        assert sitl.said("meet_min_time refused: no drone link")

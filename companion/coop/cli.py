@@ -1,87 +1,85 @@
-"""`python -m companion.coop`: the cooperation service beside the companion on the rover's Pi.
+"""`python -m companion.coop`: start or stop a cooperative behaviour from the command line.
 
-    python -m companion.coop --rover-link udpin:0.0.0.0:14551 --drone-link /dev/ttyUSB0:57600 \
-        [--coop rover_follows_drone|drone_follows_rover|meet_midpoint|meet_min_time|off] \
-        [--sim-time] [--params-dir DIR]
+    python -m companion.coop [--url udpin:0.0.0.0:14550] [--sysid 1] [--timeout 3] \\
+        rover_follows_drone|drone_follows_rover|meet_midpoint|meet_min_time|off
 
-Without `--coop` it waits for MAV_CMD_DO_FOLLOW or the rendezvous command (README.md).
+A ground station's command: it sends the behaviour's COMMAND_LONG to the companion (its
+system, component 191), which runs the cooperation (companion/coop/README.md), and prints the
+COMMAND_ACK. Exit status 0 when ACCEPTED, 1 for another result, 2 when no answer came.
 """
 
 from __future__ import annotations
 
 import argparse
-import logging
-import select
-import signal
+import os
 import sys
-from pathlib import Path
 
-from companion.clock import Clock, MonotonicClock
+from companion.clock import MonotonicClock
 from companion.coop.core import Behaviour
-from companion.coop.params import CoopParams
-from companion.coop.runner import CoopRunner, SimTimeClock
-from companion.link.autopilot import LinkError
-from companion.params import load_named
-from companion.params.schema import ParamError
+from companion.coop.service import MAV_CMD_COOP, CoopCommand
 
-__all__ = ["main", "parse_args"]
+os.environ.setdefault("MAVLINK20", "1")
+from pymavlink import mavutil
 
-WAIT_S = 0.01  # wall time between reads when nothing arrives
+__all__ = ["COMMANDS", "main", "parse_args"]
+
+COMPANION_COMPONENT = 191
+GCS_SYSID, GCS_COMPONENT = 255, 190  # a ground station's ids (MAV_COMP_ID_MISSIONPLANNER)
+RESULTS = {0: "ACCEPTED", 1: "TEMPORARILY_REJECTED", 2: "DENIED", 3: "UNSUPPORTED", 4: "FAILED"}
+COMMANDS = {
+    Behaviour.OFF: CoopCommand.STOP,
+    Behaviour.MEET_MIDPOINT: CoopCommand.MEET_MIDPOINT,
+    Behaviour.MEET_MIN_TIME: CoopCommand.MEET_MIN_TIME,
+    Behaviour.DRONE_FOLLOWS_ROVER: CoopCommand.DRONE_FOLLOWS_ROVER,
+    Behaviour.ROVER_FOLLOWS_DRONE: CoopCommand.ROVER_FOLLOWS_DRONE,
+}
+RESEND_S = 0.5  # the command again, as a GCS does, until the ACK or the timeout
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p = argparse.ArgumentParser(prog="python -m companion.coop", description=__doc__)
-    p.add_argument("--rover-link", required=True, help="MAVLink URL of the rover's autopilot")
-    p.add_argument("--drone-link", required=True, help="MAVLink URL of the drone's autopilot")
+    p.add_argument("behaviour", choices=[b.value for b in Behaviour], help="behaviour, or off")
     p.add_argument(
-        "--coop",
-        choices=[b.value for b in Behaviour],
-        default="off",
-        help="behaviour to start at once",
+        "--url", default="udpin:0.0.0.0:14550", help="MAVLink link to the rover (a GCS's)"
     )
-    p.add_argument(
-        "--sim-time",
-        action="store_true",
-        help="run on the rover's telemetry time (SITL faster than real time)",
-    )
-    p.add_argument("--params-dir", type=Path, default=None, help="parameter directory")
-    p.add_argument("-v", "--verbose", action="count", default=0, help="debug logging")
+    p.add_argument("--sysid", type=int, default=1, help="the rover's (the companion's) system id")
+    p.add_argument("--timeout", type=float, default=3.0, help="seconds to wait for the ACK")
     return p.parse_args(argv)
 
 
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
-    level = logging.DEBUG if args.verbose else logging.INFO
-    logging.basicConfig(level=level, format="%(asctime)s %(name)s %(levelname)s: %(message)s")
+    code = COMMANDS[Behaviour(args.behaviour)]
     try:
-        params = load_named("tuning/coop.yaml", CoopParams, args.params_dir)
-        watchdog = MonotonicClock()
-        clock: Clock = SimTimeClock() if args.sim_time else watchdog
-        runner = CoopRunner(params, args.rover_link, args.drone_link, clock, watchdog)
-    except (ParamError, LinkError) as exc:
-        print(f"coop: {exc}", file=sys.stderr)
+        conn = mavutil.mavlink_connection(
+            args.url, source_system=GCS_SYSID, source_component=GCS_COMPONENT
+        )
+    except (OSError, ValueError) as exc:
+        print(f"coop: cannot open {args.url!r}: {exc}", file=sys.stderr)
         return 2
-    stopping = False
-
-    def _stop(*_: object) -> None:
-        nonlocal stopping
-        stopping = True
-
-    signal.signal(signal.SIGINT, _stop)
-    signal.signal(signal.SIGTERM, _stop)
-    started = args.coop == "off"
     try:
-        while not stopping:
-            runner.update()
-            heard = runner.rover.position is not None and runner.drone.position is not None
-            if not started and runner.reference is not None and heard:
-                runner.start(Behaviour(args.coop))
-                started = True
-            fds = [fd for fd in (runner.rover.fileno(), runner.drone.fileno()) if fd is not None]
-            select.select(fds, [], [], WAIT_S)
+        clock = MonotonicClock()  # this tool's own time (a person at a terminal)
+        end = clock.now_s() + args.timeout
+        next_send = 0.0
+        while clock.now_s() < end:
+            if clock.now_s() >= next_send:
+                conn.mav.heartbeat_send(6, 8, 0, 0, 4)  # MAV_TYPE_GCS, MAV_AUTOPILOT_INVALID
+                conn.mav.command_long_send(
+                    args.sysid, COMPANION_COMPONENT, MAV_CMD_COOP, 0, float(code), 0, 0, 0, 0, 0, 0
+                )
+                next_send = clock.now_s() + RESEND_S
+            msg = conn.recv_match(type="COMMAND_ACK", blocking=True, timeout=0.1)
+            if msg is None or msg.command != MAV_CMD_COOP:
+                continue
+            if (msg.get_srcSystem(), msg.get_srcComponent()) != (args.sysid, COMPANION_COMPONENT):
+                continue
+            name = RESULTS.get(msg.result, str(msg.result))
+            print(f"coop: {args.behaviour}: {name}")
+            return 0 if msg.result == 0 else 1
+        print(f"coop: no answer from {args.sysid}/{COMPANION_COMPONENT}", file=sys.stderr)
+        return 2
     finally:
-        runner.close()
-    return 0
+        conn.close()
 
 
 if __name__ == "__main__":

@@ -5,20 +5,24 @@ rover follows drone (standoff on the ground), drone follows rover (height and of
 rover's velocity fed forward), meet at the midpoint (both at the slower one's speed, the
 midpoint recomputed each update), meet in minimum time (both at full speed to the point of
 equal arrival, recomputed each update). Safety, every update: drone targets no lower than the
-altitude floor and no higher than the fence ceiling, every target inside the fence circle about
-home; a behaviour that moves the drone does not start while the drone is below the floor; on
-loss of either link the behaviour stops, the rover is told to hold and the drone gets no more
-targets, so its own failsafe takes over. NED about home; heights positive up.
+altitude floor and no higher than the ceiling; every target, the rover's and the drone's, inside
+the autopilot's geofence (the zones the companion downloaded, `CoopInputs.fence`): a point
+outside is moved back toward the rover until it is in (said once, when that starts), refused
+when the rover itself is outside (the behaviour stops); a behaviour that moves the drone does
+not start while the drone is below the floor; on loss of either link the behaviour stops, the
+rover is told to hold and the drone gets no more targets, so its own failsafe takes over. NED
+about home; heights positive up.
 """
 
 from __future__ import annotations
 
 import enum
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 from companion.coop import geometry as geo
 from companion.coop.params import CoopParams
+from companion.mission.fence import Fence
 
 __all__ = [
     "Behaviour",
@@ -80,6 +84,8 @@ class CoopInputs:
     drone: VehicleFix | None
     rover_age_s: float  # since the rover's last position (math.inf: never)
     drone_age_s: float
+    # The autopilot's geofence, NE about home (empty: none).
+    fence: Fence = field(default_factory=Fence)
 
 
 @dataclass(frozen=True)
@@ -88,6 +94,7 @@ class CoopState:
     started_t_s: float = 0.0
     met_t_s: float | None = None
     pending: str | None = None  # a start that waits for its first check
+    fence_moved: bool = False  # the last targets were moved inside the fence
 
 
 @dataclass(frozen=True)
@@ -118,8 +125,22 @@ def _links_lost(inputs: CoopInputs, params: CoopParams) -> str | None:
     return None
 
 
-def _fence(p: geo.Point, params: CoopParams) -> geo.Point:
-    return geo.clamp_to_circle(p, (0.0, 0.0), params.safety.fence_radius_m)
+class _OutsideFenceError(Exception):
+    """A target cannot be put inside the fence (the rover is outside it)."""
+
+
+class _Fencer:
+    """Keeps one update's targets in the fence, anchored at the rover; remembers a move."""
+
+    def __init__(self, fence: Fence, rover: geo.Point) -> None:
+        self.fence, self.rover, self.moved = fence, rover, False
+
+    def __call__(self, p: geo.Point) -> geo.Point:
+        q, moved = geo.fenced(self.fence, self.rover, p)
+        if q is None:
+            raise _OutsideFenceError
+        self.moved = self.moved or moved
+        return q
 
 
 def _height(h: float, params: CoopParams) -> float:
@@ -148,26 +169,39 @@ def step(state: CoopState, inputs: CoopInputs, params: CoopParams) -> tuple[Coop
         texts.append((SEVERITY_INFO, f"coop: {state.behaviour.value} started"))
         state = replace(state, pending=None)
     separation = geo.distance_m(rover.ne, drone.ne)
-    out = _behaviour(state, rover, drone, params)
+    fence = _Fencer(inputs.fence, rover.ne)
+    try:
+        out = _behaviour(state, rover, drone, params, fence)
+    except _OutsideFenceError:
+        return stop(state, "rover outside the fence")
+    if fence.moved != state.fence_moved:
+        if fence.moved:
+            texts.append((SEVERITY_WARNING, "coop: target outside the fence, moved inside"))
+        state = replace(state, fence_moved=fence.moved)
     if state.behaviour in (Behaviour.MEET_MIDPOINT, Behaviour.MEET_MIN_TIME):
         if state.met_t_s is None and separation <= params.meet.meet_radius_m:
             took = inputs.t_s - state.started_t_s
             texts.append((SEVERITY_INFO, f"coop: met in {took:.1f} s, {separation:.2f} m apart"))
             state = replace(state, met_t_s=inputs.t_s)
         if state.met_t_s is not None:
-            # Met: both stay where they are.
+            # Met: both stay where they are (the drone is by the rover, so in the fence).
+            hover, _ = geo.fenced(inputs.fence, rover.ne, drone.ne)
             h = _height(params.meet.drone_height_m, params)
             out = replace(
                 out,
                 rover_target_ne_m=None,
                 rover_hold=True,
-                drone_target=DroneTarget(_fence(drone.ne, params), h, None),
+                drone_target=DroneTarget(hover, h, None) if hover is not None else None,
             )
     return state, replace(out, texts=tuple(texts), separation_m=separation)
 
 
 def _behaviour(
-    state: CoopState, rover: VehicleFix, drone: VehicleFix, params: CoopParams
+    state: CoopState,
+    rover: VehicleFix,
+    drone: VehicleFix,
+    params: CoopParams,
+    fence: _Fencer,
 ) -> CoopOutput:
     v = params.vehicles
     b = state.behaviour
@@ -177,23 +211,21 @@ def _behaviour(
         if geo.distance_m(rover.ne, drone.ne) > f.standoff_m:
             # The companion stops `lead` short of its target: aim that much nearer.
             target = geo.standoff_point(rover.ne, drone.ne, f.standoff_m - f.rover_target_lead_m)
-        return CoopOutput(rover_target_ne_m=_fence(target, params))
+        return CoopOutput(rover_target_ne_m=fence(target))
     if b is Behaviour.DRONE_FOLLOWS_ROVER:
         f = params.follow
         over = (rover.north_m + f.drone_offset_north_m, rover.east_m + f.drone_offset_east_m)
         over_target = DroneTarget(
-            _fence(over, params),
+            fence(over),
             _height(f.drone_height_m, params),
             (rover.vel_north_mps, rover.vel_east_mps),
         )
         return CoopOutput(drone_target=over_target)
     if b is Behaviour.MEET_MIDPOINT:
-        point = _fence(geo.midpoint(rover.ne, drone.ne), params)
+        point = fence(geo.midpoint(rover.ne, drone.ne))
         drone_speed = min(v.rover_speed_mps, v.drone_speed_mps)
     else:
-        point = _fence(
-            geo.min_time_point(rover.ne, drone.ne, v.rover_speed_mps, v.drone_speed_mps), params
-        )
+        point = fence(geo.min_time_point(rover.ne, drone.ne, v.rover_speed_mps, v.drone_speed_mps))
         drone_speed = v.drone_speed_mps
     velocity = geo.toward(drone.ne, point, drone_speed, params.meet.approach_gain_per_s)
     h = _height(params.meet.drone_height_m, params)

@@ -6,16 +6,22 @@ midpoint fixed while they close). Meeting in minimum time: both run at full spee
 line joining them; the meeting time max(|P−r|/v_r, |P−d|/v_d) is least where the two are equal,
 P = r + (d − r) v_r / (v_r + v_d), T_min = D / (v_r + v_d). With v_d = 10 v_r,
 T_mid / T_min = (v_r + v_d) / (2 v_r) = 5.5.
+
+Every target is kept in the autopilot's geofence (`companion.mission.fence`, the zones the
+companion downloads): `fenced` keeps a point whose straight path from an anchor (the rover)
+stays in the fence, else moves it back along that path to the last point that does.
 """
 
 from __future__ import annotations
 
 import math
 
+from companion.mission.fence import Fence, path_inside, point_inside
+
 __all__ = [
     "Point",
-    "clamp_to_circle",
     "distance_m",
+    "fenced",
     "midpoint",
     "midpoint_time_s",
     "min_time_point",
@@ -74,9 +80,27 @@ def toward(origin: Point, target: Point, speed_mps: float, gain_per_s: float) ->
     return ((target[0] - origin[0]) / d * v, (target[1] - origin[1]) / d * v)
 
 
-def clamp_to_circle(p: Point, centre: Point, radius_m: float) -> Point:
-    d = distance_m(centre, p)
-    if d <= radius_m:
-        return p
-    k = radius_m / d
-    return (centre[0] + (p[0] - centre[0]) * k, centre[1] + (p[1] - centre[1]) * k)
+FENCE_BISECTIONS = 40  # halvings of the path: far below a millimetre on any real fence
+
+
+def fenced(fence: Fence, anchor: Point, p: Point) -> tuple[Point | None, bool]:
+    """(point, moved): `p` when the fence is empty or the straight path anchor→p stays in it;
+    else the farthest point along that path that keeps it in the fence (moved); None when the
+    anchor itself is outside. The path is in the fence up to its first exit and out after it
+    (a prefix of a path in the fence is in the fence), so bisection finds that exit."""
+    if fence.empty or path_inside(fence, anchor, p):
+        return p, False
+    if not point_inside(fence, anchor):
+        return None, True
+
+    def along(k: float) -> Point:
+        return (anchor[0] + (p[0] - anchor[0]) * k, anchor[1] + (p[1] - anchor[1]) * k)
+
+    inside, outside = 0.0, 1.0
+    for _ in range(FENCE_BISECTIONS):
+        k = 0.5 * (inside + outside)
+        if path_inside(fence, anchor, along(k)):
+            inside = k
+        else:
+            outside = k
+    return along(inside), True

@@ -1,4 +1,8 @@
-"""Tuning of the rover–drone cooperative behaviours (`params/tuning/coop.yaml`)."""
+"""Tuning of the rover–drone cooperative behaviours (`params/tuning/coop.yaml`).
+
+The geofence is the autopilot's own (downloaded by the companion, `companion.runtime.geofence`);
+only its ceiling is here, as the fence plan type carries no altitude (FENCE_ALT_MAX).
+"""
 
 from __future__ import annotations
 
@@ -22,7 +26,6 @@ class CoopVehicleParams:
     # mission.cruise_speed_mps): the meeting geometry is planned with it.
     rover_speed_mps: float = number(0.5, "m/s", 0.05, 5.0, "rover speed limit (meeting plans)")
     drone_speed_mps: float = number(5.0, "m/s", 0.1, 30.0, "drone speed limit (meeting plans)")
-    rover_sysid: int = integer(1, "", 1, 255, "MAVLink system id of the rover's autopilot")
     drone_sysid: int = integer(2, "", 1, 255, "MAVLink system id of the drone's autopilot")
 
 
@@ -58,9 +61,6 @@ class CoopSafetyParams:
     altitude_floor_m: float = number(
         5.0, "m", 0.5, 500.0, "drone never commanded below this height above home"
     )
-    fence_radius_m: float = number(
-        300.0, "m", 5.0, 100000.0, "targets kept within this distance of home (FENCE_RADIUS)"
-    )
     fence_alt_max_m: float = number(
         50.0, "m", 2.0, 10000.0, "drone never commanded above this height (FENCE_ALT_MAX)"
     )
@@ -74,15 +74,13 @@ class CoopLinkParams:
     drone_timeout_s: float = number(
         0.5, "s", 0.1, 30.0, "no drone position this long: link lost, behaviour stops"
     )
-    update_rate_hz: float = number(10.0, "Hz", 0.5, 50.0, "targets sent this often")
-    rover_target_deadband_m: float = number(
-        0.2, "m", 0.0, 10.0, "a new rover target only when it moved this far"
+    update_rate_hz: float = number(10.0, "Hz", 0.5, 50.0, "targets computed and sent this often")
+    heartbeat_rate_hz: float = number(
+        1.0, "Hz", 0.2, 10.0, "our GCS HEARTBEAT rate on the drone link (its failsafe watches it)"
     )
-    sysid: int = integer(1, "", 1, 255, "our system id (the rover's: the companion's system)")
-    component: int = integer(
-        192, "", 1, 255, "our component id (MAV_COMP_ID_ONBOARD_COMPUTER2, beside the companion)"
+    mode_retry_s: float = number(
+        1.0, "s", 0.1, 10.0, "a mode asked of a vehicle again this often until it reports it"
     )
-    heartbeat_rate_hz: float = number(1.0, "Hz", 0.2, 10.0, "our HEARTBEAT rate on both links")
 
 
 @dataclass(frozen=True)

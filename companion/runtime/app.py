@@ -35,6 +35,7 @@ from companion.runtime.behaviour import (
     recovery_step,
     target_from_message,
 )
+from companion.runtime.coop_binding import RuntimeCoop
 from companion.runtime.drive_fault import DriveFault, drive_fault_step
 from companion.runtime.geofence import GeofenceService
 from companion.runtime.missions import MissionService, stopped_at_target
@@ -76,6 +77,7 @@ class Runtime:
         actuators: ActuatorDriver,
         pipeline: ControlPipeline,
         nav_source: NavSource | None = None,
+        coop: RuntimeCoop | None = None,
     ) -> None:
         if config.state_source not in STATE_SOURCES:
             raise ValueError(f"state source {config.state_source!r} not one of {STATE_SOURCES}")
@@ -113,6 +115,9 @@ class Runtime:
             link.mav, sysid, lambda: self.companion.mission, self.announcer.say
         )
         self.runlog = RunLog(config.log_dir / "run.csv") if config.log_dir else None
+        self.coop = coop  # the drone link and the cooperative behaviours (coop_binding)
+        if coop is not None:
+            coop.bind(link, self.announcer.say)
         self.reference: GeoPoint | None = None
         self.target: GuidedTarget | None = None
         self.activity = Activity.IDLE
@@ -152,7 +157,8 @@ class Runtime:
             self.missions.on_message(msg, now_s)
             self.geofence.on_message(msg, now_s)
             self.nav_source.observe(msg, now_s)
-            self._guided(msg, now_s)
+            if self.coop is None or self.coop.on_message(msg):
+                self._guided(msg, now_s)
 
     def _guided(self, msg: Any, now_s: float) -> None:
         if self.reference is None:
@@ -201,6 +207,9 @@ class Runtime:
             self._mode, self._mode_since_s = mode, t_s
             if status is not None:
                 self.announcer.say(MAV_SEVERITY_INFO, f"companion: mode {status.mode.name}")
+        if self.coop is not None:
+            fence = self.geofence.fence
+            self.target = self.coop.tick(t_s, nav, self.reference, mode, fence, self.target)
         activity = choose_activity(
             self.link.connected,
             bool(status and status.armed),
@@ -363,4 +372,6 @@ class Runtime:
             self.actuators.close()
             if self.runlog is not None:
                 self.runlog.close()
+            if self.coop is not None:
+                self.coop.close()
             self.link.close()
