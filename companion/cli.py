@@ -25,6 +25,7 @@ from companion.params import ParamError, load_vehicle, params_dir
 from companion.params.vehicle import VehicleParams
 from companion.params.wiring import Actuator
 from companion.runtime.app import STATE_SOURCES, Runtime, RuntimeConfig
+from companion.runtime.coop_binding import RuntimeCoop, open_coop
 from companion.runtime.cores import tuning_sets
 from companion.runtime.drive import DrivePipeline
 from companion.runtime.ekf_source import EkfSource
@@ -49,6 +50,7 @@ DEFAULTS: dict[str, Any] = {
     "state_dir": "state",
     "log_level": "info",
     "signing_key": None,
+    "drone_url": None,
 }
 
 
@@ -121,6 +123,12 @@ def build_parser() -> argparse.ArgumentParser:
         default=DEFAULTS["signing_key"],
         help="MAVLink 2 signing key file (anacleto key tools): sign the autopilot link and "
         "refuse unsigned messages; the last timestamp is saved back on exit",
+    )
+    p.add_argument(
+        "--drone-url",
+        default=DEFAULTS["drone_url"],
+        help="MAVLink link to a drone's autopilot (its telemetry radio, e.g. /dev/ttyUSB0:57600; "
+        "SITL: udpin:127.0.0.1:14560): the rover-drone cooperation (companion/coop)",
     )
     p.add_argument(
         "--log-level",
@@ -213,6 +221,10 @@ def main(argv: list[str] | None = None) -> int:
         )
         if key is not None:
             link.enable_signing(key)
+        sysid = registry.get("companion").link.autopilot_sysid
+        coop: RuntimeCoop | None = None
+        if args.drone_url:
+            coop = open_coop(args.drone_url, directory, clock, sysid)
         actuators = open_actuators(
             args.actuators,
             params_dir=directory,
@@ -252,7 +264,7 @@ def main(argv: list[str] | None = None) -> int:
             )
             return 1
         nav_source = EkfSource(registry.get("estimation"), vehicle.wheel.radius_m)
-    runtime = Runtime(config, clock, registry, link, actuators, pipeline, nav_source)
+    runtime = Runtime(config, clock, registry, link, actuators, pipeline, nav_source, coop)
     stopping = False
 
     def _stop(signum: int, _frame: Any) -> None:
