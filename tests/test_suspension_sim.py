@@ -103,15 +103,20 @@ def closed_loop(
                 for w in Wheel
             }
             sp = setpoint(tr.t_s) if setpoint else SuspensionSetpoint()
+            spin = {w: tr.wheels[w].spin_rate_radps for w in Wheel}
             inputs = SuspensionInputs(
-                tr.attitude, tr.omega_frd_radps, legs, sp, wheel_torque_nm=wheel_torque
+                tr.attitude,
+                tr.omega_frd_radps,
+                legs,
+                sp,
+                wheel_torque_nm=wheel_torque,
+                wheel_spin_radps=spin,
             )
             s_state, s_out = step(s_state, inputs, susp, vehicle, CONTROL_DT_S)
 
             want_speed, want_yaw_rate = motion(tr.t_s)
             step_v = ACCEL_MPS2 * CONTROL_DT_S
             speed_cmd += max(-step_v, min(step_v, want_speed - speed_cmd))
-            spin = {w: tr.wheels[w].spin_rate_radps for w in Wheel}
             side_target = {"left": speed_cmd + c * want_yaw_rate,
                            "right": speed_cmd - c * want_yaw_rate}  # fmt: skip
             side_rim = {
@@ -275,24 +280,40 @@ def _pivot(t_s: float) -> tuple[float, float]:
     return (0.0, -0.4) if t_s >= 2.0 else (0.0, 0.0)  # counter-clockwise on the spot
 
 
-def test_a_pivot_shifts_the_wheel_loads() -> None:
+def test_a_pivot_shifts_the_wheel_loads_and_traction_follows() -> None:
     # SPEC §8: turning on the spot moves load between the wheels. In this plant the shift is
-    # diagonal: the sliding wheels' lateral friction twists the legs (wheels 1 and 3 lighten).
+    # diagonal: each side's wheels are driven one way and braked by the soil's compaction
+    # resistance, the two sides opposite, and the mirrored front and rear legs' knees bend
+    # under it one way on one diagonal, the other way on the other (wheels 1 and 3 lighten).
     log = closed_loop(6.0, motion=_pivot)
-    still = np.mean([s.true_load_n for s in _between(log, 1.0, 2.0)], axis=0)
-    turning = np.mean([s.true_load_n for s in _between(log, 4.0, 6.0)], axis=0)
-    shift = np.abs(turning - still) / _static_load_n()
-    assert np.all(shift > 0.03), shift
-    assert turning.sum() == pytest.approx(still.sum(), rel=0.02)
+    still, turning = _between(log, 1.0, 2.0), _between(log, 4.0, 6.0)
+    true_shift = np.mean([s.true_load_n for s in turning], axis=0) - np.mean(
+        [s.true_load_n for s in still], axis=0
+    )
+    est_shift = np.mean([s.est_load_n for s in turning], axis=0) - np.mean(
+        [s.est_load_n for s in still], axis=0
+    )
+    assert np.all(np.abs(true_shift) / _static_load_n() > 0.03), true_shift
+    assert abs(true_shift.sum()) < 0.02 * 4 * _static_load_n()
+    # The estimate sees it, on the right wheels and within a third of its size.
+    assert np.all(est_shift * true_shift > 0.0), (est_shift, true_shift)
+    assert np.all(np.abs(est_shift - true_shift) < np.abs(true_shift) / 3.0), est_shift
+    # Traction control lowers the lightened wheels' share of their side's torque below the
+    # share their load at rest would give them, and raises their partners'.
+    rest_load = np.mean([s.est_load_n for s in still], axis=0)
+    torque = np.abs(np.mean([s.wheel_torque_nm for s in turning], axis=0))
+    for rear, front in ((0, 1), (3, 2)):  # Wheel order 1, 2, 3, 4: sides (1, 2) and (4, 3)
+        share = torque[rear] / (torque[rear] + torque[front])
+        rest_share = rest_load[rear] / (rest_load[rear] + rest_load[front])
+        lighter_is_rear = true_shift[rear] < 0.0
+        assert (share < rest_share) == lighter_is_rear, (share, rest_share)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="the load estimate sees the pivot's diagonal shift with the wrong sign (the plant "
-    "applies rolling resistance at the wheel centre, which loads the knee springs), so the "
-    "split favours the wrong wheels: slip energy 20.75 J against 20.52 J with an equal split",
-)
 def test_traction_control_lowers_slip_energy_over_the_thesis_drive() -> None:
+    # The same drive twice, traction by load against the equal split. It can only win where
+    # the friction a wheel gives at a slip grows with its load (the Coulomb law, and the
+    # plant's explicit cap on the shear's slope, sitl_bridge.physics.contact.shear_slope_cap),
+    # and where the estimate puts the pivot's load shift on the right wheels.
     energy = {}
     for mode in ("load", "equal"):
         trac = replace_value(load_named("tuning/traction.yaml", TractionParams), "mode", mode)

@@ -82,18 +82,19 @@ def _closed_loop(
                 )
                 for w in Wheel
             }
+            spin = {w: tr.wheels[w].spin_rate_radps for w in Wheel}
             inputs = SuspensionInputs(
                 tr.attitude,
                 tr.omega_frd_radps,
                 legs,
                 SuspensionSetpoint(),
                 wheel_torque_nm=wheel_torque,
+                wheel_spin_radps=spin,
             )
             s_state, s_out = suspension_step(s_state, inputs, susp, vehicle, CONTROL_DT_S)
             want_v, want_w = motion(tr.t_s)
             dv = ACCEL_MPS2 * CONTROL_DT_S
             speed_cmd += max(-dv, min(dv, want_v - speed_cmd))
-            spin = {w: tr.wheels[w].spin_rate_radps for w in Wheel}
             # FRD, ω clockwise-positive: the left side is the outer one of a right turn
             target = {True: speed_cmd + c * want_w, False: speed_cmd - c * want_w}
             side: dict[bool, float] = {}

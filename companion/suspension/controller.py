@@ -47,7 +47,13 @@ from companion.suspension.kinematics import (
     total_com_frd_m,
     wheel_centre_rate_frd_mps,
 )
-from companion.suspension.loads import LoadEstimate, LoadInputs, estimate_loads, geometric_loads
+from companion.suspension.loads import (
+    LoadEstimate,
+    LoadInputs,
+    estimate_loads,
+    geometric_loads,
+    smooth_sign,
+)
 from companion.suspension.loops import PidGains, PidState, pid_step
 from companion.suspension.mixing import allocate, leg_effectiveness
 from companion.suspension.params import AttitudeLoopParams, SuspensionParams
@@ -83,6 +89,7 @@ class SuspensionInputs:
     setpoint: SuspensionSetpoint = field(default_factory=SuspensionSetpoint)
     specific_force_frd_mps2: Vec3 | None = None  # accelerometer, low-passed
     wheel_torque_nm: Mapping[Wheel, float] | None = None  # last commanded, + forward
+    wheel_spin_radps: Mapping[Wheel, float] | None = None  # encoders, + rolling forward
 
 
 @dataclass(frozen=True)
@@ -170,6 +177,7 @@ def step(
             specific_force_frd_mps2=inputs.specific_force_frd_mps2,
             hip_torque_nm=state.last_leg_torque_nm,
             wheel_torque_nm=inputs.wheel_torque_nm,
+            wheel_spin_radps=inputs.wheel_spin_radps,
         ),
     )
 
@@ -181,13 +189,23 @@ def step(
     else:
         base = np.zeros(4)
     feedforward = np.zeros(4)
+    ff_drive = params.mixing.traction_feedforward
     for i, w in enumerate(Wheel):
         j_alpha = jacs[w].d_dalpha(contacts[w])
         hip_g, _ = gravity_torques_nm(vehicle, jacs[w], -s)
         drive_n = 0.0
-        if params.mixing.traction_feedforward and inputs.wheel_torque_nm is not None:
+        if ff_drive and inputs.wheel_torque_nm is not None:
             drive_n = inputs.wheel_torque_nm[w] / vehicle.wheel.radius_m
         feedforward[i] = -float(j_alpha @ n) * base[i] - float(j_alpha @ t) * drive_n - hip_g
+        if ff_drive and inputs.wheel_spin_radps is not None:
+            # The compaction resistance through the axle (companion.suspension.loads).
+            rim_mps = vehicle.wheel.radius_m * inputs.wheel_spin_radps[w]
+            resist_n = (
+                -params.loads.rolling_resistance
+                * base[i]
+                * smooth_sign(params.loads.resistance_sharpness_s_per_m, rim_mps)
+            )
+            feedforward[i] -= float(jacs[w].d_dalpha(jacs[w].centre_m) @ t) * resist_n
 
     sp = inputs.setpoint
     pitch_sp = params.pitch.target_rad if sp.pitch_rad is None else sp.pitch_rad

@@ -16,11 +16,20 @@ mass. Measurements, Jᵀf = τ + w_s, one row per joint: the knee spring torque 
 hip torque last commanded, and the wheel torque (its contact's longitudinal force τ_w / r),
 each weighted by its uncertainty. The equal-compliance closure stays as a weak prior so the
 lateral forces, which no joint sees, remain determined.
+
+The longitudinal contact force is not the drive force alone. On soil the normal pressure on
+the rim passes through the axle (Wong, Theory of Ground Vehicles, ch. 2), so its horizontal
+part, the compaction resistance R = −ρ N sign(v), brakes the wheel's travel but not its spin:
+the wheel torque balances the shear only, τ = r (f·t − R), and R acts on the leg at the wheel
+centre, not at the contact. On a pivot R is as large as the drive force (each side's wheels
+travel against it while the skid needs little torque), so leaving it out puts the knee
+springs' reading on the wrong loads. The direction of travel comes from the wheel encoders.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 
@@ -48,6 +57,12 @@ __all__ = ["LoadEstimate", "LoadInputs", "estimate_loads", "geometric_loads"]
 Vec3 = tuple[float, float, float]
 
 _Y_AXIS = np.array([0.0, 1.0, 0.0])
+_TWO_OVER_PI = 2.0 / math.pi
+
+
+def smooth_sign(k_s_per_mps: float, v_mps: float) -> float:
+    """sign(v) ≈ (2/π) atan(k_s v) (thesis eq. 3.16)."""
+    return _TWO_OVER_PI * math.atan(k_s_per_mps * v_mps)
 
 
 @dataclass(frozen=True)
@@ -57,6 +72,7 @@ class LoadInputs:
     specific_force_frd_mps2: Vec3 | None = None  # accelerometer, low-passed by the caller
     hip_torque_nm: Mapping[Wheel, float] | None = None  # last commanded, + drives α up
     wheel_torque_nm: Mapping[Wheel, float] | None = None  # last commanded, + forward
+    wheel_spin_radps: Mapping[Wheel, float] | None = None  # encoders, + rolling forward
 
 
 @dataclass(frozen=True)
@@ -108,11 +124,24 @@ def estimate_loads(vehicle: VehicleParams, params: LoadParams, inputs: LoadInput
     values: list[float] = []
     beta_lo = vehicle.end_stop.beta_min_rad + params.end_stop_margin_rad
     beta_hi = vehicle.end_stop.beta_max_rad - params.end_stop_margin_rad
+    radius = vehicle.wheel.radius_m
     for i, w in enumerate(Wheel):
         leg = inputs.legs[w]
         jac = jacs[w]
         p = contacts[w]
         hip_g, knee_g = gravity_torques_nm(vehicle, jac, -s)
+        # Compaction resistance R t = −ρ g (n·f) t, g the smoothed sign of the wheel's travel,
+        # acting at the centre c: a joint row J(p)·f gains (J(c) − J(p))·t · R, and the spin
+        # balance sees the shear f·t − R (module docstring).
+        resist = np.zeros(3)
+        if inputs.wheel_spin_radps is not None and params.rolling_resistance > 0.0:
+            rim_mps = radius * inputs.wheel_spin_radps[w]
+            g = smooth_sign(params.resistance_sharpness_s_per_m, rim_mps)
+            resist = -params.rolling_resistance * g * n  # R = resist · f
+        knee_row = jac.d_dbeta(p) + float((jac.d_dbeta(jac.centre_m) - jac.d_dbeta(p)) @ t) * resist
+        hip_row = (
+            jac.d_dalpha(p) + float((jac.d_dalpha(jac.centre_m) - jac.d_dalpha(p)) @ t) * resist
+        )
 
         def add(row3: np.ndarray, value: float, sigma: float, index: int = i) -> None:
             row = np.zeros(12)
@@ -123,13 +152,12 @@ def estimate_loads(vehicle: VehicleParams, params: LoadParams, inputs: LoadInput
         if params.use_knee_springs and beta_lo < leg.beta_rad < beta_hi:
             # Knee statics: contact moment + lower-link weight + spring = 0.
             tau_spring = knee_spring_torque_nm(vehicle, leg)
-            add(jac.d_dbeta(p), -tau_spring - knee_g, params.knee_sigma_nm)
+            add(knee_row, -tau_spring - knee_g, params.knee_sigma_nm)
         if params.use_hip_torques and inputs.hip_torque_nm is not None:
-            add(jac.d_dalpha(p), -inputs.hip_torque_nm[w] - hip_g, params.hip_sigma_nm)
+            add(hip_row, -inputs.hip_torque_nm[w] - hip_g, params.hip_sigma_nm)
         if params.use_wheel_torques and inputs.wheel_torque_nm is not None:
-            # Wheel spin balance: drive torque = r × longitudinal contact force.
-            radius = vehicle.wheel.radius_m
-            add(t * radius, inputs.wheel_torque_nm[w], params.wheel_sigma_nm)
+            # Wheel spin balance: drive torque = r × shear, the shear f·t − R.
+            add((t - resist) * radius, inputs.wheel_torque_nm[w], params.wheel_sigma_nm)
 
     hessian = np.eye(12) / params.prior_sigma_n**2
     gradient = np.zeros(12)

@@ -105,7 +105,7 @@ class LoadParams:
     use_accelerometer: bool = flag(False, "balance the measured specific force, not gravity alone")
     knee_sigma_nm: float = number(2.0, "N m", 0.01, 100.0, "knee spring torque uncertainty")
     hip_sigma_nm: float = number(
-        6.0, "N m", 0.01, 100.0, "hip torque uncertainty (gearbox friction)"
+        30.0, "N m", 0.01, 100.0, "hip torque uncertainty (gearbox friction)"
     )
     wheel_sigma_nm: float = number(0.5, "N m", 0.01, 100.0, "wheel torque uncertainty")
     prior_sigma_n: float = number(
@@ -113,6 +113,12 @@ class LoadParams:
     )
     end_stop_margin_rad: float = number(
         3.0, "deg", 0.0, 30.0, "knee readings this close to a stop are not used"
+    )
+    rolling_resistance: float = number(
+        0.06, "", 0.0, 1.0, "soil compaction resistance over normal load, through the axle"
+    )
+    resistance_sharpness_s_per_m: float = number(
+        50.0, "s/m", 0.1, 1e4, "k of the resistance's smoothed sign (2/pi) atan(k r omega)"
     )
 
 

@@ -5,7 +5,8 @@
 # at about 40x). The stiff parts do not limit the step: the motors' back-EMF slopes are
 # integrated implicitly, the tyre forces and knee-stop damping are capped at the explicit
 # stability bound. The shear's cap binds at small slip, so the step shows in the slip at
-# 0.5 m/s on flat sand: 10.4 % at 150 Hz, 8.2 % at 200 Hz, 7.1 % (the law alone) from 500 Hz.
+# 0.5 m/s on flat sand: 12.8 % at 150 Hz (the cap grows with a wheel's load up to 1.25 static
+# shares, so the shear stays proportional to the load), 7.1 % (the law alone) from 500 Hz.
 # contact: loose dry sand. Shear coefficient about tan(phi) of sand (phi = 28 deg, Wong's
 # dry-sand set, SPEC section 13) -> 0.5; lateral 0.45 and compaction resistance 0.06 as the
 # planar model (params/sim/planar.yaml). The longitudinal sharpness puts the slip at the

@@ -10,6 +10,12 @@
 # the reference point (hip height) above the ground; 0.43 m is the nominal pose (alpha 70 deg,
 # beta 80 deg). joint.kd is kept below the bound of a 50 Hz loop on a hip carrying its corner
 # (kd dt / I under 2).
+# Loads: the hip torque last commanded is a weak measurement (sigma 30 N m, of the order of
+# the holding torque): a 300:1 gearbox's friction, and the motor's back-EMF against the hip's
+# motion, part it from the torque at the joint; the knee springs and the wheel torques carry
+# the estimate. rolling_resistance is the soil's compaction resistance over the normal load,
+# as params/sim/planar.yaml; it acts through the axle, so the wheel torque balances only
+# the shear (companion/suspension/loads.py).
 # When the hip range runs out, pitch is kept first, then roll, then height
 # (companion/suspension/mixing.py says why).
 mode: active  # one of active, hold; active loops, or every hip held at joint.alpha
@@ -50,7 +56,9 @@ loads:
   use_wheel_torques: true  # true or false; use the wheel torques last commanded as a measurement
   use_accelerometer: false  # true or false; balance the measured specific force, not gravity alone
   knee_sigma_nm: 2.0  # [0.01, 100] N m; knee spring torque uncertainty
-  hip_sigma_nm: 6.0  # [0.01, 100] N m; hip torque uncertainty (gearbox friction)
+  hip_sigma_nm: 30.0  # [0.01, 100] N m; hip torque uncertainty (gearbox friction)
   wheel_sigma_nm: 0.5  # [0.01, 100] N m; wheel torque uncertainty
   prior_sigma_n: 60.0  # [1, 10000] N; spread of contact forces about the equal-compliance share
   end_stop_margin_deg: 3.0  # [0, 30] deg; knee readings this close to a stop are not used
+  rolling_resistance: 0.06  # [0, 1]; soil compaction resistance over normal load, through the axle
+  resistance_sharpness_s_per_m: 50.0  # [0.1, 10000] s/m; k of the resistance's smoothed sign (2/pi) atan(k r omega)

@@ -30,7 +30,15 @@ from typing import NamedTuple, Protocol
 from companion.params.schema import ParamError
 from sitl_bridge.params import ContactParams
 
-__all__ = ["ContactLaw", "CoulombLaw", "TyreForces", "make_contact_law", "smooth_sign"]
+__all__ = [
+    "ContactLaw",
+    "CoulombLaw",
+    "TyreForces",
+    "capped_force",
+    "make_contact_law",
+    "shear_slope_cap",
+    "smooth_sign",
+]
 
 _TWO_OVER_PI = 2.0 / math.pi
 
@@ -108,3 +116,25 @@ def make_contact_law(params: ContactParams) -> ContactLaw:
     if params.law == "coulomb":
         return CoulombLaw(params)
     raise ParamError(f"contact.law = {params.law!r} has no implementation")
+
+
+def capped_force(force_n: float, slope_cap: float, speed_mps: float) -> float:
+    """|F| ≤ slope_cap·|v|: a force that opposes v cannot reverse it within one step."""
+    bound = slope_cap * abs(speed_mps)
+    if force_n > bound:
+        return bound
+    return -bound if force_n < -bound else force_n
+
+
+def shear_slope_cap(base_cap: float, normal_load_n: float, reference_load_n: float) -> float:
+    """The cap on the shear's slope against s_t at this normal load.
+
+    A force explicit on the leg is stable while its slope stays under the explicit bound;
+    clipped to |F| ≤ cap·|s_t| it turns viscous wherever the law is steeper, i.e. at the small
+    slips of rolling. A cap of one value for every wheel would make that viscous shear the
+    same for a heavy and a light wheel, where the law's μ N g(k s_t) grows with the load, so
+    that no split of the drive torque by load could lower the slip (SPEC §8). The cap scales
+    with the load instead, up to `base_cap` (the bound's share left to the shear) at the
+    reference load and no further: a larger cap on a heavier wheel gains energy on landing
+    (tests/test_physics_drop.py), so the reference sits above the loads of driving."""
+    return base_cap * min(normal_load_n / reference_load_n, 1.0)

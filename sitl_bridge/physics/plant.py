@@ -11,7 +11,7 @@ Per physics step (`step`), from the state the last step left:
    load and the contact point's slip (`sitl_bridge.physics.contact`), the spin integrated
    implicitly with the motor (`sitl_bridge.physics.spin`), forces and motor reaction applied to
    the lower link; on the link's side each force's slope is capped at the explicit bound
-   (below the cap the force is viscous);
+   (below the cap a force is viscous; the shear's cap grows with the wheel's load);
 4. one `stepSimulation`, then one batch read of the state (joint states, lower-link states,
    contact points, base) that serves `truth()` and the next step.
 
@@ -42,7 +42,7 @@ from companion.frames import Euler
 from companion.geometry import Wheel
 from companion.params.vehicle import VehicleParams
 from sitl_bridge.params import SimParams
-from sitl_bridge.physics.contact import ContactLaw, make_contact_law
+from sitl_bridge.physics.contact import ContactLaw, capped_force, make_contact_law, shear_slope_cap
 from sitl_bridge.physics.contact_state import WheelContactState, wheel_contacts
 from sitl_bridge.physics.spin import (
     motor_current_limit_torque_nm,
@@ -63,14 +63,6 @@ _FAR_TARGET = 100.0  # current-limited hip: aim this many limit-speeds away so t
 
 def _cross(a: Vec3, b: Vec3) -> Vec3:
     return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
-
-
-def _capped(force_n: float, slope_cap: float, speed_mps: float) -> float:
-    """|F| ≤ slope_cap·|v|: a force that opposes v cannot reverse it within one step."""
-    bound = slope_cap * abs(speed_mps)
-    if force_n > bound:
-        return bound
-    return -bound if force_n < -bound else force_n
 
 
 _new = object.__new__
@@ -161,6 +153,8 @@ class PyBulletPlant:
         self._link_row = {link: i for i, link in enumerate(self._knees)}
         self._spin_rate = [0.0] * 4
         self._spin_angle = [0.0] * 4
+        # Shear caps in proportion to the load up to 1.25 static shares (contact.shear_slope_cap).
+        self._cap_load_n = 1.25 * 0.25 * vehicle.total_mass_kg * STANDARD_GRAVITY_MPS2
         self._truth: PlantTruth | None = None
         self._read_state()
         self._ref_vel_prev = self._ref_vel_enu
@@ -301,11 +295,12 @@ class PyBulletPlant:
                 continue
             s_t, s_l = c.slip_longitudinal_mps, c.slip_lateral_mps
             f = law.forces(c.normal_load_n, s_t, s_l, c.travel_speed_mps)
-            # Below its cap a force turns viscous (|F| <= cap·|v|).
-            shear = _capped(f.shear_n, cap_t, s_t)
-            resistance = _capped(f.resistance_n, cap_r, c.travel_speed_mps)
-            lateral = _capped(f.lateral_n, cap_l, s_l)
-            shear_slope = min(f.shear_slope_n_per_mps, cap_t)
+            # Below its cap a force turns viscous (|F| <= cap·|v|), the shear's cap by the load.
+            cap_s = shear_slope_cap(cap_t, c.normal_load_n, self._cap_load_n)
+            shear = capped_force(f.shear_n, cap_s, s_t)
+            shear_slope = min(f.shear_slope_n_per_mps, cap_s)
+            resistance = capped_force(f.resistance_n, cap_r, c.travel_speed_mps)
+            lateral = capped_force(f.lateral_n, cap_l, s_l)
             spun = spin_step(dt, inertia, r, tau_cmd, slope, shear, shear_slope)
             spin_rate[i] += spun.delta_rate_radps
             along = spun.shear_n + resistance
