@@ -4,6 +4,7 @@ vehicle holds afterwards is read back by pymavlink, never taken from the tool's 
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import signal
@@ -84,22 +85,20 @@ class RunningBridge:
         return self.flavour == "ardupilot"
 
 
-@pytest.fixture(scope="module", params=["ardupilot", "px4"])
-def bridge(
-    request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory
-) -> Iterator[RunningBridge]:
-    gcs, companion = free_udp_port(), free_udp_port()
-    log = tmp_path_factory.mktemp("bridge") / "bridge.log"
+@contextlib.contextmanager
+def _bridge(flavour: str, gcs_port: int, log: Path) -> Iterator[RunningBridge]:
+    """A bridge sending its GCS link to `gcs_port`; the client listens on `gcs_port` (or on the
+    far side of a proxy listening there)."""
     with log.open("wb") as out:
         process = subprocess.Popen(
-            [sys.executable, "-m", "sitl_bridge.cli", "--autopilot", request.param,
-             "--clock", "realtime", "--gcs", f"udpout:127.0.0.1:{gcs}",
-             "--companion", f"udpout:127.0.0.1:{companion}",
+            [sys.executable, "-m", "sitl_bridge.cli", "--autopilot", flavour,
+             "--clock", "realtime", "--gcs", f"udpout:127.0.0.1:{gcs_port}",
+             "--companion", f"udpout:127.0.0.1:{free_udp_port()}",
              "--mission-capacity", str(CAPACITY), "--seed", "5"],
             cwd=REPO, stdout=out, stderr=subprocess.STDOUT,
         )  # fmt: skip
     try:
-        yield RunningBridge(request.param, gcs, process)
+        yield RunningBridge(flavour, gcs_port, process)
     finally:
         process.send_signal(signal.SIGINT)
         try:
@@ -108,6 +107,15 @@ def bridge(
             process.kill()
             process.wait()
         assert b"Traceback" not in log.read_bytes(), log.read_text()
+
+
+@pytest.fixture(scope="module", params=["ardupilot", "px4"])
+def bridge(
+    request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory
+) -> Iterator[RunningBridge]:
+    log = tmp_path_factory.mktemp("bridge") / "bridge.log"
+    with _bridge(request.param, free_udp_port(), log) as running:
+        yield running
 
 
 Held = tuple[tuple[int, int, int, int, float], ...]  # (command, frame, x, y, z) per item
@@ -259,3 +267,48 @@ def test_real_waypoints_files_upload_as_mission_planner_numbers_them(b: RunningB
 @pytest.fixture
 def b(bridge: RunningBridge) -> RunningBridge:
     return bridge
+
+
+@pytest.mark.sim
+def test_a_lost_final_ack_is_settled_by_the_download_and_the_upload_stands(
+    tmp_path: Path,
+) -> None:
+    """The vehicle's one final MISSION_ACK is lost on the way: MAVSDK gives up (TIMEOUT), the
+    plan is stored all the same, and the tool finds it so instead of restoring the old one."""
+    sys.path.insert(0, str(REPO / "tools"))
+    from lossy_proxy import LossyProxy
+
+    proxy_port, client_port = free_udp_port(), free_udp_port()
+    proxy = LossyProxy(proxy_port, ("127.0.0.1", client_port), 0.0, 0.0, seed=3)
+    lost: list[bytes] = []
+    forward = proxy.down.push
+
+    def push(data: bytes, now_s: float) -> list[bytes]:
+        # One MAVLink 2 frame per datagram: message id 47 is MISSION_ACK.
+        if not lost and len(data) > 10 and data[0] == 0xFD and data[7:10] == bytes((47, 0, 0)):
+            lost.append(data)
+            return []
+        return forward(data, now_s)
+
+    proxy.down.push = push  # type: ignore[method-assign]
+    rows = [
+        f"{i}\t{int(i == 0)}\t{0 if i == 0 else 3}\t16\t0\t0\t0\t0\t{50.866 + i * 1e-5:.6f}"
+        f"\t20.628000\t{0 if i == 0 else 5}\t1"
+        for i in range(4)
+    ]
+    route = tmp_path / "route.waypoints"
+    route.write_text("QGC WPL 110\n" + "\n".join(rows) + "\n")
+    proxy.start()
+    try:
+        with _bridge("ardupilot", proxy_port, tmp_path / "bridge.log") as running:
+            b = RunningBridge(running.flavour, client_port, running.process)
+            result = run_tool("-v", "--url", b.url, route)
+            assert len(lost) == 1, "the final MISSION_ACK never came"
+            assert result.returncode == 0, result.stderr
+            assert "the final MISSION_ACK was lost; the vehicle holds what was sent" in (
+                result.stderr
+            )
+            assert "mission: 4 items uploaded and verified" in result.stdout
+            assert_holds(held_plan(b), expected(b, route))
+    finally:
+        proxy.stop()

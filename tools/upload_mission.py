@@ -16,7 +16,10 @@
    file's are uploaded (fence, rally, mission last, so the mission the vehicle would fly
    changes only once the rest is in). A `.plan` replaces all three, clearing a type the file
    leaves empty, as QGroundControl does; a `.waypoints` file holds a mission only.
-4. Each uploaded type is downloaded and compared with what was sent.
+4. Each uploaded type is downloaded and compared with what was sent. When MAVSDK's upload ends
+   in TIMEOUT the download decides: the final MISSION_ACK is sent once by both firmwares and
+   MAVSDK does not resend the last item, so on a lossy link the plan may be stored although
+   MAVSDK gave up; if the vehicle holds what was sent, the upload stands.
 
 If the vehicle refuses any part, the tool names the MAV_MISSION_RESULT it answered and the item
 of the file it refused, then puts every type it touched back as it was (or clears it when the
@@ -158,6 +161,25 @@ async def _restore(
     return ok
 
 
+async def _held_after_timeout(vehicle: Vehicle, plan_type: PlanType, items: Items) -> int | None:
+    """None when the vehicle holds `items` although MAVSDK timed out, else -1 (a failed upload).
+
+    Neither firmware repeats the final MISSION_ACK, and MAVSDK does not resend the last item
+    when that ACK is lost: its upload ends in TIMEOUT with the plan stored. The download says
+    which it was; a plan cut off mid-way differs from `items` and is restored as a refusal."""
+    try:
+        held = await vehicle.download(plan_type)
+    except LinkError as exc:
+        log.warning("%s after the upload timed out", exc)
+        return -1
+    home_first = vehicle.ardupilot and plan_type is PlanType.MISSION and bool(items)
+    if any(d.serious for d in compare(items, held, home_first=home_first)):
+        return -1
+    log.warning("%s: the final MISSION_ACK was lost; the vehicle holds what was sent",
+                TYPE_NAME[plan_type])  # fmt: skip
+    return None
+
+
 async def upload_plan(vehicle: Vehicle, plan: Plan) -> int:
     """Steps 2-4 of the module docstring; returns the exit status."""
     try:
@@ -178,10 +200,14 @@ async def upload_plan(vehicle: Vehicle, plan: Plan) -> int:
         items = to_send[plan_type]
         touched.append(plan_type)
         result = await vehicle.upload(plan_type, items)
+        if result == -1 and vehicle.last_mavsdk_result == "TIMEOUT":
+            result = await _held_after_timeout(vehicle, plan_type, items)
         if result is not None:
             seq = vehicle.tap.requested.get(plan_type) if result >= 0 else None
             if result >= 0:
                 name, meaning = mission_result(result)
+            elif vehicle.last_mavsdk_result == "TIMEOUT":
+                name, meaning = "TIMEOUT", "no answer through MAVSDK's retries (a lossy link)"
             else:
                 name, meaning = vehicle.last_mavsdk_result, "MAVSDK's own refusal, before sending"
             origin, command = "", ""
