@@ -4,11 +4,11 @@ MAVSDK and the bridge.
 
 The bridge answers as ArduPilot does (request repeated after 1 s, no repeated final ACK; see
 `sitl_bridge/mavlink/mission.py`). MAVSDK (mavlink_mission_transfer_client.cpp) never resends an
-item by itself: after sending one it waits 0.5 s x its retries for the next request, and each
-repeated request spends one of them. So an item lost, asked again after ArduPilot's 1 s, and
-lost again, or a lost final ACK, ends its upload with TIMEOUT. A ground-station user then
-uploads again (MAVSDK's upload replaces the whole plan, so a repeat is harmless): the test does
-the same, a bounded number of times, and counts the attempts.
+item by itself: after sending one it waits 0.5 s x its 5 retries (2.5 s measured with 4.1.0)
+for the next request, and each repeated request spends one of them. So an item lost, asked
+again after ArduPilot's 1 s, and lost again, or a lost final ACK, ends its upload with TIMEOUT.
+A ground-station user then uploads again (MAVSDK's upload replaces the whole plan, so a repeat
+is harmless): the test does the same, a bounded number of times, and counts the attempts.
 """
 
 from __future__ import annotations

@@ -25,7 +25,7 @@ the final item again after a complete upload     ERROR                       ACC
 any other item with no upload in progress        ERROR                       ERROR
 
 Neither repeats its final MISSION_ACK. A client that loses it reports a failed upload (MAVSDK:
-TIMEOUT after 0.5 s x its retries; QGroundControl PlanManager: "vehicle failed to send final
+TIMEOUT 2.5 s after its last item; QGroundControl PlanManager: "vehicle failed to send final
 ack") although the vehicle stored the plan, and the user uploads again, which replaces it; PX4
 also answers a client that sends the final item again.
 
