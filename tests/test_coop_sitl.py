@@ -15,7 +15,7 @@ from collections.abc import Iterator
 
 import numpy as np
 import pytest
-from test_coop_support import CoopSitl, coop_sitl, met_figures
+from test_coop_support import HEIGHT_M, START_DISTANCE_M, CoopSitl, coop_sitl, meet, place_drone
 
 from companion.coop import geometry as geo
 from companion.coop.core import DroneTarget
@@ -30,8 +30,6 @@ from companion.coop.service import (
 
 pytestmark = pytest.mark.sim
 
-START_DISTANCE_M = 40.0
-HEIGHT_M = 10.0
 ROVER_HOLD = 4  # ArduPilot Rover HOLD
 ROVER_GUIDED = 15
 
@@ -48,51 +46,22 @@ def world(tmp_path_factory: pytest.TempPathFactory) -> Iterator[CoopSitl]:
         yield sitl
 
 
-def _place_drone(sitl: CoopSitl, north_m: float, east_m: float) -> None:
-    """Stop any behaviour and hover the drone at (north, east) from the rover."""
-    assert sitl.coop(CoopCommand.STOP) == MAV_RESULT_ACCEPTED
-    ref = sitl.reference
-    rover = sitl.rover.fix(ref) if ref else None
-    assert ref is not None and rover is not None
-    spot = (rover.north_m + north_m, rover.east_m + east_m)
-
-    def there() -> bool:
-        d = sitl.drone.fix(ref)
-        return d is not None and math.dist(d.ne, spot) < 0.1 and d.ground_speed_mps < 0.05
-
-    t_end = sitl.clock.now_s() + 40.0
-    while not there() and sitl.clock.now_s() < t_end:
-        sitl.drone.send_drone_target(ref, DroneTarget(spot, HEIGHT_M, None))
-        sitl.wait(0.2)
-    assert there(), f"drone did not reach {spot}"
-
-
-def meet(sitl: CoopSitl, code: CoopCommand) -> tuple[float, float, float]:
-    """(meeting time, separation when met, predicted time) of a meeting from 40 m."""
-    _place_drone(sitl, START_DISTANCE_M, 0.0)
-    ref = sitl.reference
-    assert ref is not None
-    rover, drone = sitl.rover.fix(ref), sitl.drone.fix(ref)
-    assert rover is not None and drone is not None
-    v = sitl.params.vehicles
-    plan = geo.midpoint_time_s if code is CoopCommand.MEET_MIDPOINT else geo.min_time_s
-    predicted = plan(rover.ne, drone.ne, v.rover_speed_mps, v.drone_speed_mps)
+def checked_meet(sitl: CoopSitl, code: CoopCommand) -> tuple[float, float, float]:
+    """(meeting time, separation when met, predicted time) of a meeting from 40 m; both then
+    stay met, and the behaviour was never stopped."""
     n = len(sitl.texts)
-    assert sitl.coop(code) == MAV_RESULT_ACCEPTED
-    sitl.run_until(lambda: bool(sitl.said("met in", n)), 120.0)
-    met = sitl.said("met in", n)
-    assert met, f"{code.name}: never met; texts {sitl.texts[n:]}"
-    took_s, separation = met_figures(met[0][1])
-    sitl.wait(3.0)  # and both stay met
-    assert sitl.separation_m() <= 1.0
-    assert not sitl.said("stopped", n), sitl.texts[n:]
-    return took_s, separation, predicted
+    m = meet(sitl, code)
+    assert m.settled_separation_m <= 1.0
+    # Nothing stopped the meeting (the stop before it, of the previous behaviour, aside).
+    started = max(k for k, (_, text) in enumerate(sitl.texts) if "started" in text)
+    assert started >= n and not sitl.said("stopped", started), sitl.texts[n:]
+    return m.took_s, m.separation_m, m.predicted_s
 
 
 def test_meet_at_midpoint_from_40_m_within_20_percent_of_the_geometric_time(
     world: CoopSitl,
 ) -> None:
-    took_s, separation, predicted = meet(world, CoopCommand.MEET_MIDPOINT)
+    took_s, separation, predicted = checked_meet(world, CoopCommand.MEET_MIDPOINT)
     print(
         f"midpoint: met in {took_s:.1f} s (predicted {predicted:.1f} s), {separation:.2f} m apart"
     )
@@ -106,7 +75,7 @@ def test_meet_in_minimum_time_at_least_3x_faster_than_the_midpoint(world: CoopSi
     midpoint_s = geo.midpoint_time_s(
         (0, 0), (START_DISTANCE_M, 0), v.rover_speed_mps, v.drone_speed_mps
     )
-    took_s, separation, predicted = meet(world, CoopCommand.MEET_MIN_TIME)
+    took_s, separation, predicted = checked_meet(world, CoopCommand.MEET_MIN_TIME)
     print(
         f"minimum time: met in {took_s:.1f} s (predicted {predicted:.1f} s), {separation:.2f} m "
         f"apart; {midpoint_s / took_s:.1f}x faster than the midpoint's {midpoint_s:.1f} s"
@@ -158,7 +127,7 @@ def _square(side_m: float, s_m: float, origin: geo.Point) -> tuple[geo.Point, ge
 def test_drone_follows_rover_round_a_square_with_distance_error_rms_under_half_a_metre(
     world: CoopSitl,
 ) -> None:
-    _place_drone(world, 2.0, 2.0)
+    place_drone(world, 2.0, 2.0)
     ref = world.reference
     rover = world.rover.fix(ref) if ref else None
     assert ref is not None and rover is not None
@@ -195,7 +164,7 @@ def test_rover_follows_drone_round_a_square_with_distance_error_rms_under_half_a
     world: CoopSitl,
 ) -> None:
     standoff = world.params.follow.standoff_m
-    _place_drone(world, standoff, 0.0)
+    place_drone(world, standoff, 0.0)
     ref = world.reference
     drone = world.drone.fix(ref) if ref else None
     assert ref is not None and drone is not None

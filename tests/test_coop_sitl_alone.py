@@ -8,8 +8,8 @@ import csv
 from pathlib import Path
 
 import pytest
-from test_coop_sitl import HEIGHT_M, ROVER_HOLD, meet
-from test_coop_support import coop_sitl
+from test_coop_sitl import ROVER_HOLD, checked_meet
+from test_coop_support import HEIGHT_M, coop_sitl
 
 from companion.coop.service import (
     MAV_RESULT_ACCEPTED,
@@ -24,7 +24,7 @@ pytestmark = pytest.mark.sim
 def test_meeting_in_minimum_time_with_a_px4_drone_in_offboard(tmp_path: Path) -> None:
     with coop_sitl(tmp_path, drone_autopilot="px4") as sitl:
         sitl.prepare(HEIGHT_M)
-        took_s, separation, predicted = meet(sitl, CoopCommand.MEET_MIN_TIME)
+        took_s, separation, predicted = checked_meet(sitl, CoopCommand.MEET_MIN_TIME)
         hb = sitl.drone.heartbeat
         assert hb is not None and hb.custom_mode == PX4_OFFBOARD  # entered by the companion
     print(f"minimum time, PX4 drone: met in {took_s:.1f} s (predicted {predicted:.1f} s)")

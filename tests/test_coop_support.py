@@ -1,314 +1,33 @@
 """SITL harness of the cooperation tests: the bridge with a drone, the companion with its drone
-link, and a ground station in the test process.
-
-Real processes and sockets: the bridge (planar rover, lockstep, simulated drone as system 2),
-the companion (`python -m companion.cli --lockstep --drone-url ...`), which runs the
-cooperation, and in the test process a GCS (pymavlink, system 255) on the bridge's GCS
-endpoint and on the drone's link. The drone's link goes through a relay: the bridge's drone
-endpoint to the companion and to the test's GCS (as mavlink-router shares a radio); `cut()`
-drops the companion's side only, so the test still sees the drone.
+link, a ground station in the test process. The harness is the rendezvous benchmark's
+(tools/bench_rendezvous.py), so the tests and `tools/bench.py` measure the same scenario.
 """
 
 from __future__ import annotations
 
-import math
-import os
-import re
-import select
-import signal
-import subprocess
 import sys
-import threading
-import time
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
-from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
 
-from pymavlink import mavutil
-from test_link_support import free_udp_port
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools"))
 
-from companion.clock import ManualClock
-from companion.coop.link import VehicleLink
-from companion.coop.params import CoopParams
-from companion.coop.service import MAV_CMD_COOP, CoopCommand
-from companion.frames import GeoPoint
-from companion.link.modes import Flavour
-from companion.params import load_named
+from bench_rendezvous import (
+    HEIGHT_M,
+    START_DISTANCE_M,
+    CoopSitl,
+    Meeting,
+    coop_sitl,
+    meet,
+    met_figures,
+    place_drone,
+)
 
-REPO = Path(__file__).resolve().parents[1]
-HOME = (50.8660, 20.6280, 260.0)
-WALL_LIMIT_S = 60.0  # no single wait of a test may take longer in wall time
-GCS_SYSID, GCS_COMPONENT = 255, 190
-COMPANION = (1, 191)
-MAV_TYPE_GCS = 6
-STATUSTEXT_LEN = 50
-MET = re.compile(r"coop: met in ([0-9.]+) s, ([0-9.]+) m apart")
-
-
-@dataclass
-class Relay:
-    """UDP between the bridge's drone endpoint and its two clients (the companion, the test's
-    GCS); `cut()` drops everything to and from the companion."""
-
-    bridge_side: Any
-    companion_side: Any
-    gcs_side: Any
-    cut_event: threading.Event = field(default_factory=threading.Event)
-    stop: threading.Event = field(default_factory=threading.Event)
-    last_time_boot_s: float = 0.0  # of the last drone message passed to the companion
-
-    def run(self) -> None:
-        sides = [self.bridge_side, self.companion_side, self.gcs_side]
-        while not self.stop.is_set():
-            select.select([s.fd for s in sides], [], [], 0.01)
-            cut = self.cut_event.is_set()
-            while (msg := self.bridge_side.recv_msg()) is not None:
-                if msg.get_type() == "BAD_DATA":
-                    continue
-                self.gcs_side.write(msg.get_msgbuf())
-                if not cut:
-                    self.companion_side.write(msg.get_msgbuf())
-                    if hasattr(msg, "time_boot_ms"):
-                        self.last_time_boot_s = msg.time_boot_ms / 1000.0
-            for src in (self.companion_side, self.gcs_side):
-                while (msg := src.recv_msg()) is not None:
-                    if msg.get_type() == "BAD_DATA" or (cut and src is self.companion_side):
-                        continue
-                    self.bridge_side.write(msg.get_msgbuf())
-
-    def cut(self) -> None:
-        self.cut_event.set()
-
-
-class SimTimeClock(ManualClock):
-    """Follows the rover autopilot's time_boot_ms: the bridge's simulated time."""
-
-    def follow(self, time_boot_s: float | None) -> None:
-        if time_boot_s is not None and time_boot_s > self.now_s():
-            self.set(time_boot_s)
-
-
-@dataclass
-class CoopSitl:
-    rover: VehicleLink  # the GCS's view of the rover (bridge GCS endpoint)
-    drone: VehicleLink  # the GCS's view of the drone (through the relay)
-    clock: SimTimeClock
-    relay: Relay
-    params: CoopParams
-    run_dir: Path  # the companion's run log
-    texts: list[tuple[float, str]] = field(default_factory=list)  # the companion's STATUSTEXT
-    acks: list[tuple[int, int]] = field(default_factory=list)  # (command, result) to us
-    companion_seen: bool = False
-    _next_heartbeat_s: float = -math.inf
-    _chunks: dict[int, str] = field(default_factory=dict)
-
-    @property
-    def reference(self) -> GeoPoint | None:
-        return self.rover.home
-
-    def pump(self) -> None:
-        for link in (self.rover, self.drone):
-            for msg in link.poll():
-                src = (msg.get_srcSystem(), msg.get_srcComponent())
-                if src != COMPANION:
-                    continue
-                kind = msg.get_type()
-                if kind == "HEARTBEAT":
-                    self.companion_seen = True
-                elif kind == "STATUSTEXT":
-                    self._statustext(msg)
-                elif kind == "COMMAND_ACK" and msg.target_system == GCS_SYSID:
-                    self.acks.append((msg.command, msg.result))
-        self.clock.follow(self.rover.time_boot_s)
-        now = self.clock.now_s()
-        if now >= self._next_heartbeat_s:
-            self.rover.send_heartbeat()
-            self.drone.send_heartbeat()
-            if self.rover.home is None:
-                self.rover.request_home()
-            self._next_heartbeat_s = now + 1.0
-
-    def _statustext(self, msg: Any) -> None:
-        """A text, its chunks joined (MAVLink 2: one `id`, a short last chunk)."""
-        text_id = getattr(msg, "id", 0)
-        if text_id == 0:
-            self.texts.append((self.clock.now_s(), msg.text))
-            return
-        self._chunks[text_id] = self._chunks.get(text_id, "") + msg.text
-        if len(msg.text) < STATUSTEXT_LEN:
-            self.texts.append((self.clock.now_s(), self._chunks.pop(text_id)))
-
-    def run_until(self, done: Callable[[], bool], sim_s: float) -> None:
-        """Serve the GCS until `done()` or `sim_s` more simulated seconds."""
-        end = self.clock.now_s() + sim_s
-        wall_end = time.monotonic() + WALL_LIMIT_S
-        while not done() and self.clock.now_s() < end:
-            assert time.monotonic() < wall_end, "SITL stalled"
-            self.pump()
-            fds = [f for f in (self.rover.fileno(), self.drone.fileno()) if f]
-            select.select(fds, [], [], 0.002)
-
-    def wait(self, sim_s: float) -> None:
-        self.run_until(lambda: False, sim_s)
-
-    def command(self, command: int, param1: float) -> int:
-        """COMMAND_LONG to the companion; the result of its COMMAND_ACK."""
-        n = len(self.acks)
-        for _ in range(5):
-            self.rover.command(command, param1, component=COMPANION[1])
-            self.run_until(lambda: len(self.acks) > n, 0.5)
-            answered = [r for c, r in self.acks[n:] if c == command]
-            if answered:
-                return answered[0]
-        raise AssertionError(f"no COMMAND_ACK for {command} from the companion")
-
-    def coop(self, code: CoopCommand) -> int:
-        return self.command(MAV_CMD_COOP, float(code))
-
-    def said(self, fragment: str, since: int = 0) -> list[tuple[float, str]]:
-        return [(t, text) for t, text in self.texts[since:] if fragment in text]
-
-    def prepare(self, drone_height_m: float) -> None:
-        """Rover armed in GUIDED, drone armed, airborne at `drone_height_m` in GUIDED."""
-        wall_end = time.monotonic() + WALL_LIMIT_S
-        while not (
-            self.companion_seen
-            and self.reference is not None
-            and self.rover.heartbeat is not None
-            and self.drone.heartbeat is not None
-            and self.drone.position is not None
-        ):
-            assert time.monotonic() < wall_end, "the bridge, the companion or the drone is silent"
-            self.pump()
-            time.sleep(0.002)
-        rover_hb = self.rover.heartbeat
-        assert rover_hb is not None
-        for _ in range(40):
-            if self.rover.heartbeat is not None and self.rover.heartbeat.armed:
-                break
-            self.rover.set_mode(rover_hb.flavour, 15)  # GUIDED
-            self.rover.command(400, 1.0)
-            self.wait(0.5)
-        assert self.rover.heartbeat is not None and self.rover.heartbeat.armed, "no arming"
-        drone_hb = self.drone.heartbeat
-        assert drone_hb is not None
-        ref = self.reference
-        assert ref is not None
-        if drone_hb.flavour is Flavour.PX4:
-            # PX4: arm in AUTO.LOITER, NAV_TAKEOFF to an AMSL altitude (AUTO.TAKEOFF).
-            self.drone.command(400, 1.0)
-            self.wait(0.3)
-            self.drone.command(22, 0, 0, 0, 0, 0, 0, ref.alt_m + drone_height_m)
-        else:
-            self.drone.set_mode(drone_hb.flavour, 4)  # ArduCopter GUIDED
-            self.wait(0.3)
-            self.drone.command(400, 1.0)
-            self.wait(0.3)
-            self.drone.command(22, 0, 0, 0, 0, 0, 0, drone_height_m)
-
-        def airborne() -> bool:
-            fix = self.drone.fix(ref)
-            return fix is not None and abs(fix.height_m - drone_height_m) < 0.3
-
-        self.run_until(airborne, 30.0)
-        assert airborne(), "drone did not take off"
-
-    def separation_m(self) -> float:
-        ref = self.reference
-        assert ref is not None
-        r, d = self.rover.fix(ref), self.drone.fix(ref)
-        if r is None or d is None:
-            return math.nan
-        return math.dist(r.ne, d.ne)
-
-
-def met_figures(text: str) -> tuple[float, float]:
-    """(time, separation) of the companion's `coop: met in T s, S m apart`."""
-    m = MET.search(text)
-    assert m is not None, text
-    return float(m.group(1)), float(m.group(2))
-
-
-def _stop(process: subprocess.Popen[bytes]) -> None:
-    if process.poll() is None:
-        process.send_signal(signal.SIGINT)
-        try:
-            process.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            process.kill()
-            process.wait()
-
-
-@contextmanager
-def coop_sitl(tmp_path: Path, drone_autopilot: str = "ardupilot") -> Iterator[CoopSitl]:
-    gcs, companion, drone, drone_companion, drone_gcs = (free_udp_port() for _ in range(5))
-    ports = tmp_path / "ports.json"
-    env = {**os.environ, "ANACLETO_PARAMS": str(REPO / "params")}
-    procs: list[subprocess.Popen[bytes]] = []
-    with (tmp_path / "bridge.log").open("wb") as out:
-        procs.append(
-            subprocess.Popen(
-                [
-                    sys.executable, "-m", "sitl_bridge.cli",
-                    "--physics", "planar", "--clock", "lockstep",
-                    "--gcs", f"udpout:127.0.0.1:{gcs}",
-                    "--companion", f"udpout:127.0.0.1:{companion}",
-                    "--drone", drone_autopilot, "--drone-url", f"udpout:127.0.0.1:{drone}",
-                    "--ports-file", str(ports), "--home", ",".join(map(str, HOME)),
-                    "--seed", "5",
-                ],
-                cwd=REPO, stdout=out, stderr=subprocess.STDOUT, env=env,
-            )
-        )  # fmt: skip
-    relay = Relay(
-        mavutil.mavlink_connection(f"udpin:127.0.0.1:{drone}"),
-        mavutil.mavlink_connection(f"udpout:127.0.0.1:{drone_companion}"),
-        mavutil.mavlink_connection(f"udpout:127.0.0.1:{drone_gcs}"),
-    )
-    thread = threading.Thread(target=relay.run, daemon=True)
-    links: list[VehicleLink] = []
-    try:
-        for _ in range(200):
-            if ports.exists() and ports.stat().st_size:
-                break
-            time.sleep(0.05)
-        with (tmp_path / "companion.log").open("wb") as out:
-            procs.append(
-                subprocess.Popen(
-                    [
-                        sys.executable, "-m", "companion.cli",
-                        "--autopilot", f"udpin:127.0.0.1:{companion}", "--lockstep",
-                        "--drone-url", f"udpin:127.0.0.1:{drone_companion}",
-                        "--ports-file", str(ports),
-                        "--log-dir", str(tmp_path / "logs"),
-                        "--state-dir", str(tmp_path / "state"),
-                        "--state-source", "autopilot",
-                    ],
-                    cwd=REPO, stdout=out, stderr=subprocess.STDOUT, env=env,
-                )
-            )  # fmt: skip
-        thread.start()
-        clock = SimTimeClock()
-        params = load_named("tuning/coop.yaml", CoopParams, REPO / "params")
-        ids = (GCS_SYSID, GCS_COMPONENT, clock, MAV_TYPE_GCS)
-        links.append(VehicleLink("rover", f"udpin:127.0.0.1:{gcs}", 1, *ids))
-        links.append(VehicleLink("drone", f"udpin:127.0.0.1:{drone_gcs}", 2, *ids))
-        yield CoopSitl(links[0], links[1], clock, relay, params, tmp_path / "logs" / "run-001")
-    finally:
-        for link in links:
-            link.close()
-        for p in reversed(procs):
-            _stop(p)
-        relay.stop.set()
-        if thread.is_alive():
-            thread.join()
-        text = (
-            (tmp_path / "companion.log").read_text()
-            if (tmp_path / "companion.log").exists()
-            else ""
-        )
-        assert "Traceback" not in text, text
-        bridge_text = (tmp_path / "bridge.log").read_text()
-        assert "Traceback" not in bridge_text, bridge_text
+__all__ = [
+    "HEIGHT_M",
+    "START_DISTANCE_M",
+    "CoopSitl",
+    "Meeting",
+    "coop_sitl",
+    "meet",
+    "met_figures",
+    "place_drone",
+]

@@ -165,14 +165,11 @@ def mission_upload(quick: bool) -> Section:
 
 
 def rendezvous(quick: bool) -> Section:
-    return {
-        "midpoint_time_s": None,
-        "min_time_s": None,
-        "final_separation_m": None,
-        "not_measured": "the cooperation core and the simulated drone are in the tree "
-        "(companion.coop, sitl_bridge.drone) but no end-to-end rendezvous run reports these "
-        "figures yet (issue 10)",
-    }
+    """Issue 10's meetings in SITL (tools/bench_rendezvous.py): the bridge with its drone, the
+    companion with its drone link, a GCS commanding each meeting; simulated seconds."""
+    from bench_rendezvous import rendezvous as run
+
+    return run(quick)
 
 
 def reliability(quick: bool) -> Section:
@@ -210,6 +207,7 @@ SHAPES: dict[str, tuple[str, ...]] = {
     "compute": ("tick_median_us", "tick_p99_us", "cpu_model"),
     "sitl": ("realtime_factor", "physics_realtime_factor"),
     "mission_upload": ("seconds",),
+    "rendezvous": ("midpoint_time_s", "min_time_s", "final_separation_m"),
 }
 
 
