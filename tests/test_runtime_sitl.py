@@ -18,8 +18,8 @@ from test_runtime_sitl_support import (
     M_PER_DEG_LAT,
     M_PER_DEG_LON,
     Sitl,
+    arm,
     arm_and_start,
-    arm_and_start_guided,
     run,
     sitl,
     until,
@@ -121,7 +121,7 @@ def test_goto_location_then_return_to_launch(sitl: Sitl) -> None:
 
     async def body(system: Any) -> tuple[bool, bool]:
         action = ActionAsync(system)
-        await arm_and_start_guided(system)
+        await arm(system)
         await action.goto_location(lat, lon, HOME[2], math.nan)
         there = await until(sitl, lambda: near(target_n, target_e), 90.0)
         await action.return_to_launch()

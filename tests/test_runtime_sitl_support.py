@@ -221,9 +221,9 @@ def run(s: Sitl, body: Any) -> Any:
     return asyncio.run(main())
 
 
-async def arm_and_start(system: Any) -> None:
+async def arm(system: Any) -> None:
+    """Arm, and wait until the telemetry says so (a GUIDED goto needs no more)."""
     from mavsdk.asyncio.plugins.action import ActionAsync
-    from mavsdk.asyncio.plugins.mission_raw import MissionRawAsync
     from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
 
     action, telemetry = ActionAsync(system), TelemetryAsync(system)
@@ -232,6 +232,12 @@ async def arm_and_start(system: Any) -> None:
         if await telemetry.armed():
             break
         await asyncio.sleep(0.1)
+
+
+async def arm_and_start(system: Any) -> None:
+    from mavsdk.asyncio.plugins.mission_raw import MissionRawAsync
+
+    await arm(system)
     await MissionRawAsync(system).start_mission()
 
 
@@ -244,15 +250,3 @@ async def until(s: Sitl, predicate: Any, timeout_s: float) -> bool:
             return False  # the companion exited: its log says why
         await asyncio.sleep(0.2)
     return False
-
-
-async def arm_and_start_guided(system: Any) -> None:
-    from mavsdk.asyncio.plugins.action import ActionAsync
-    from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
-
-    action, telemetry = ActionAsync(system), TelemetryAsync(system)
-    await action.arm()
-    for _ in range(50):
-        if await telemetry.armed():
-            break
-        await asyncio.sleep(0.1)
