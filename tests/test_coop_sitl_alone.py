@@ -5,11 +5,12 @@ good), and a meeting with a PX4 drone (OFFBOARD). Times are simulated seconds.
 from __future__ import annotations
 
 import csv
+import math
 from pathlib import Path
 
 import pytest
 from test_coop_sitl import ROVER_HOLD, checked_meet
-from test_coop_support import HEIGHT_M, coop_sitl
+from test_coop_support import HEIGHT_M, START_DISTANCE_M, coop_sitl, met_figures, place_drone
 
 from companion.coop.service import (
     MAV_RESULT_ACCEPTED,
@@ -74,3 +75,38 @@ def test_drone_link_lost_mid_rendezvous_rover_holds_within_1_s_and_says_so(tmp_p
         assert sitl.coop(CoopCommand.MEET_MIN_TIME) == MAV_RESULT_DENIED
         sitl.wait(0.3)
         assert sitl.said("meet_min_time refused: no drone link")
+
+
+def test_a_meeting_point_outside_the_autopilots_fence_is_moved_inside_and_said(
+    tmp_path: Path,
+) -> None:
+    """A GCS uploads a 2 m keep-in circle about the rover's start; the minimum-time point of a
+    meeting from 40 m is 3.6 m out: the companion moves it to the fence's edge, says so, and
+    both meet there, the rover never leaving the fence."""
+    radius_m = 2.0
+    with coop_sitl(tmp_path) as sitl:
+        sitl.prepare(HEIGHT_M)
+        ref = sitl.reference
+        start = sitl.rover.fix(ref) if ref else None
+        assert ref is not None and start is not None
+        sitl.upload_fence_circle(start.ne, radius_m)
+        place_drone(sitl, START_DISTANCE_M, 0.0)
+        n = len(sitl.texts)
+        assert sitl.coop(CoopCommand.MEET_MIN_TIME) == MAV_RESULT_ACCEPTED
+        reach = 0.0
+        t_end = sitl.clock.now_s() + 30.0
+        while not sitl.said("met in", n) and sitl.clock.now_s() < t_end:
+            sitl.wait(0.05)
+            fix = sitl.rover.fix(ref)
+            assert fix is not None
+            reach = max(reach, math.dist(fix.ne, start.ne))
+        met = sitl.said("met in", n)
+        print(f"fenced meeting: texts {[t for _, t in sitl.texts[n:]]}; rover reach {reach:.2f} m")
+        assert sitl.said("fence: 1 zones enforced", n)
+        assert sitl.said("target outside the fence, moved inside", n)
+        assert met, sitl.texts[n:]
+        _, separation = met_figures(met[0][1])
+        assert separation <= 1.0
+        assert reach <= radius_m
+        drone = sitl.drone.fix(ref)
+        assert drone is not None and math.dist(drone.ne, start.ne) <= radius_m + separation

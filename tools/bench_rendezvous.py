@@ -49,9 +49,10 @@ from companion.coop.core import DroneTarget  # noqa: E402
 from companion.coop.link import VehicleLink  # noqa: E402
 from companion.coop.params import CoopParams  # noqa: E402
 from companion.coop.service import MAV_CMD_COOP, MAV_RESULT_ACCEPTED, CoopCommand  # noqa: E402
-from companion.frames import GeoPoint  # noqa: E402
+from companion.frames import GeoPoint, geodetic_from_ned  # noqa: E402
 from companion.link.modes import Flavour  # noqa: E402
 from companion.params import load_named  # noqa: E402
+from companion.wire_units import degE7_from_deg  # noqa: E402
 
 __all__ = [
     "CoopSitl",
@@ -71,6 +72,9 @@ GCS_SYSID, GCS_COMPONENT = 255, 190
 COMPANION = (1, 191)
 MAV_TYPE_GCS = 6
 STATUSTEXT_LEN = 50
+MISSION_REPLIES = ("MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_ACK")
+MAV_MISSION_TYPE_FENCE = 1
+MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION = 5003
 MET = re.compile(r"coop: met in ([0-9.]+) s, ([0-9.]+) m apart")
 
 
@@ -130,6 +134,7 @@ class CoopSitl:
     companion_seen: bool = False
     _next_heartbeat_s: float = -math.inf
     _chunks: dict[int, str] = field(default_factory=dict)
+    mission_replies: list[Any] = field(default_factory=list)  # the rover autopilot's
 
     @property
     def reference(self) -> GeoPoint | None:
@@ -139,6 +144,8 @@ class CoopSitl:
         for link in (self.rover, self.drone):
             for msg in link.poll():
                 src = (msg.get_srcSystem(), msg.get_srcComponent())
+                if src == (1, 1) and msg.get_type() in MISSION_REPLIES:
+                    self.mission_replies.append(msg)
                 if src != COMPANION:
                     continue
                 kind = msg.get_type()
@@ -193,6 +200,42 @@ class CoopSitl:
 
     def coop(self, code: CoopCommand) -> int:
         return self.command(MAV_CMD_COOP, float(code))
+
+    def upload_fence_circle(self, centre_ne_m: tuple[float, float], radius_m: float) -> None:
+        """A keep-in circle as the rover autopilot's fence (the fence plan type, one item), by
+        the mission protocol as a GCS uploads it; the companion downloads it from there."""
+        ref = self.reference
+        assert ref is not None
+        centre = geodetic_from_ned(*centre_ne_m, 0.0, ref)
+        mav = self.rover.mav
+        n = len(self.mission_replies)
+        for _ in range(5):
+            mav.mission_count_send(1, 1, 1, MAV_MISSION_TYPE_FENCE)
+            self.run_until(lambda: len(self.mission_replies) > n, 1.0)
+            if len(self.mission_replies) > n:
+                break
+        while True:
+            replies = self.mission_replies[n:]
+            if any(m.get_type() == "MISSION_ACK" for m in replies):
+                ack = next(m for m in replies if m.get_type() == "MISSION_ACK")
+                if ack.type != 0:
+                    raise RuntimeError(f"fence upload refused: MISSION_ACK type {ack.type}")
+                return
+            if not replies:
+                raise RuntimeError("the autopilot did not answer the fence upload")
+            n = len(self.mission_replies)
+            mav.mission_item_int_send(
+                1, 1, 0, 0, MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION, 0, 1,
+                radius_m, 0.0, 0.0, 0.0,
+                degE7_from_deg(centre.lat_deg), degE7_from_deg(centre.lon_deg), 0.0,
+                MAV_MISSION_TYPE_FENCE,
+            )  # fmt: skip
+            sent = n
+
+            def answered(sent: int = sent) -> bool:
+                return len(self.mission_replies) > sent
+
+            self.run_until(answered, 2.0)
 
     def said(self, fragment: str, since: int = 0) -> list[tuple[float, str]]:
         return [(t, text) for t, text in self.texts[since:] if fragment in text]

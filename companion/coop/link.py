@@ -73,6 +73,11 @@ class VehicleLink:
         self.home: GeoPoint | None = None
         self.heartbeat: HeartbeatInfo | None = None
 
+    @property
+    def mav(self) -> Any:
+        """The link's MAVLink sender, for messages this class does not wrap."""
+        return self._conn.mav
+
     def fileno(self) -> int | None:
         fd = getattr(self._conn, "fd", None)
         return int(fd) if fd is not None else None
