@@ -183,3 +183,6 @@ def test_rover_follows_drone_round_a_square_with_distance_error_rms_under_half_a
     print(f"rover follows drone: distance error RMS {rms:.2f} m over {len(errors)} samples")
     assert not world.said("stopped", n), world.texts[n:]
     assert rms <= 0.5
+    # The target changed every update for 46 s: the behaviour's start was said, no target.
+    assert not world.said("guided target", n)
+    assert len(world.said("coop:", n)) == 1, world.texts[n:]

@@ -173,6 +173,15 @@ class CoopService:
             self._next_mode_s = -math.inf
         return MAV_RESULT_ACCEPTED
 
+    def release(self, why: str) -> None:
+        """Stop the behaviour and leave the rover to whoever drives it now (no hold order):
+        a GCS target sent to the companion takes over."""
+        if self.state.behaviour is Behaviour.OFF:
+            return
+        self.say(core.SEVERITY_WARNING, f"coop: {self.state.behaviour.value} stopped: {why}")
+        self.state = CoopState()
+        self._pending = None
+
     # --- the tick -----------------------------------------------------------------------------
 
     def tick(self, rover: RoverView) -> RoverOrder | None:

@@ -27,7 +27,7 @@ from pathlib import Path
 from typing import Any
 
 from companion.clock import Clock
-from companion.coop.core import Behaviour, VehicleFix
+from companion.coop.core import VehicleFix
 from companion.coop.link import VehicleLink
 from companion.coop.params import CoopParams
 from companion.coop.service import MAV_CMD_COOP, MAV_CMD_DO_FOLLOW, CoopService, RoverView
@@ -111,7 +111,7 @@ class RuntimeCoop:
             msg.command == MAV_CMD_DO_REPOSITION
         )
         if (gcs_target or reposition) and to_us:
-            service.start(Behaviour.OFF, "a GCS target takes over")
+            service.release("a GCS target takes over")
         return True
 
     def tick(
