@@ -6,6 +6,7 @@ COMMAND_ACK, the rover's GUIDED target and modes, the autopilot's echo, a GCS ta
 
 from __future__ import annotations
 
+import threading
 import time
 from collections.abc import Iterator
 from typing import Any
@@ -35,6 +36,7 @@ GCS = (255, 190)
 class Rig:
     def __init__(self) -> None:
         port, drone_port = free_udp_port(), free_udp_port()
+        self.autopilot_port = port
         self.clock = ManualClock()
         self.link = AutopilotLink(f"udpin:127.0.0.1:{port}", defaults(LinkParams), self.clock, 1.5)
         self.autopilot = Peer(f"udpout:127.0.0.1:{port}", 1, 1)
@@ -168,3 +170,25 @@ def test_a_gcs_target_to_the_companion_takes_over_from_a_behaviour(rig: Rig) -> 
     gcs_target = GuidedTarget(3.0, 4.0, 1.2)
     for k in range(1, 4):
         assert rig.tick(1.2 + 0.1 * k, Mode.GUIDED, gcs_target) is gcs_target
+
+
+def test_the_command_line_sends_the_command_and_reports_the_companions_ack(
+    rig: Rig, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from companion.coop.cli import main
+
+    rig.tick(1.0, Mode.GUIDED, None)
+    url = f"udpout:127.0.0.1:{rig.autopilot_port}"
+    result: list[int] = []
+    thread = threading.Thread(
+        target=lambda: result.append(main(["drone_follows_rover", "--url", url, "--timeout", "5"]))
+    )
+    thread.start()
+    end = time.monotonic() + 8.0
+    while thread.is_alive() and time.monotonic() < end:
+        rig.poll()
+    thread.join(timeout=1.0)
+    assert result == [0]
+    assert "drone_follows_rover: ACCEPTED" in capsys.readouterr().out
+    assert rig.coop.service is not None
+    assert rig.coop.service.behaviour is Behaviour.DRONE_FOLLOWS_ROVER
