@@ -29,11 +29,9 @@ from companion.geometry import Wheel
 from companion.params import load_named, load_vehicle
 from companion.params.wiring import (
     Actuator,
-    ActuatorKind,
-    counts_per_rad,
-    encoder_counts,
     load_wiring,
 )
+from sitl_bridge.actuation import Actuation
 from sitl_bridge.battery import Battery
 from sitl_bridge.drone.sim import DroneSim
 from sitl_bridge.mavlink import lockstep as ls
@@ -45,8 +43,7 @@ from sitl_bridge.mavlink.modes import Flavour
 from sitl_bridge.mavlink.streams import Scheduler
 from sitl_bridge.params import SimParams
 from sitl_bridge.plant_factory import make_plant
-from sitl_bridge.plants.drivetrain import motor_outputs
-from sitl_bridge.power import PowerLedger, pack_current_a, record
+from sitl_bridge.power import PowerLedger
 from sitl_bridge.roboclaw import RoboClawBus
 from sitl_bridge.sensors import GpsModel, ImuModel, SensorParams
 
@@ -54,6 +51,8 @@ __all__ = ["Bridge", "BridgeConfig", "BridgeError", "ClockMode"]
 
 log = logging.getLogger(__name__)
 
+
+POLL_S = 0.01  # longest wall-time block on input while waiting, so a stop request is seen
 
 # The European Rover Challenge site near Kielce (Poland); any point on Earth works.
 DEFAULT_HOME = GeoPoint(50.8660, 20.6280, 260.0)
@@ -83,6 +82,7 @@ class BridgeConfig:
     mission_capacity: int | None = None
     control_rate_hz: float | None = None  # None: params/sim/bridge.yaml
     lockstep_timeout_s: float | None = None
+    lockstep_retry_s: float | None = None  # None: ls.RETRY_S
     duration_s: float | None = None  # stop after this much simulated time
     params_dir: Path | None = None
     drone: str = "none"  # a simulated multicopter beside the rover: ardupilot | px4 | none
@@ -122,7 +122,6 @@ class Bridge:
         self.gps_model = GpsModel(sensors, config.home, gps_rng)
         self.gps_period_s = 1.0 / sensors.gps.rate_hz
         self.battery = Battery(self.vehicle.battery, sim.battery.initial_soc)
-        self.power = PowerLedger()  # energy per motor, for battery sizing (thesis §10)
         self.autopilot = Autopilot(
             config.flavour, self.params, config.home, self.wall, config.mission_capacity
         )
@@ -139,10 +138,12 @@ class Bridge:
             self.drone = DroneSim(flavour, config.drone_url, config.home, control_hz, d)
         self.wiring = load_wiring(d / "wiring.yaml" if d is not None else None)
         self.bus = RoboClawBus(self.wiring, self.vehicle, self.wall)
+        self.actuation = Actuation(self.vehicle, self.wiring, sim.battery.idle_load_w)
         if config.ports_file is not None:
             self.bus.write_ports_file(config.ports_file)
         self.lockstep = ls.Lockstep(
-            config.lockstep_timeout_s or self.params.clock.lockstep_timeout_s
+            config.lockstep_timeout_s or self.params.clock.lockstep_timeout_s,
+            config.lockstep_retry_s or ls.RETRY_S,
         )
         if config.lockstep_start not in ("hold", "run"):
             raise BridgeError(f"lockstep start {config.lockstep_start!r}: hold or run")
@@ -151,9 +152,6 @@ class Bridge:
         self._wall_origin_s = 0.0
         self._last_heartbeat_wall_s = -1e9
         self._stop = False
-        self._currents: dict[Actuator, float] = {
-            a: 0.0 for w in Wheel for a in (Actuator.wheel_motor(w), Actuator.leg_motor(w))
-        }
         truth = self.plant.truth()
         self.imu = self.imu_model.sample(truth)
         self.gps = self.gps_model.sample(truth)
@@ -182,9 +180,7 @@ class Bridge:
                 if mode is ClockMode.LOCKSTEP and self.lockstep.synced:
                     continue  # the companion answered while we paced: go on in lockstep
             else:
-                while not self._stop and not self.lockstep.may_step(self.wall.now_s()):
-                    self.serve(0.01)
-                    self._heartbeat_while_waiting()
+                self._wait_for_companion()
                 if not self.lockstep.synced:
                     self._wall_origin_s = self.wall.now_s() - self.t_s
                     continue
@@ -224,26 +220,46 @@ class Bridge:
         if self.drone is not None:
             self.drone.receive()
 
+    def _wait_for_companion(self) -> None:
+        """Serve until LS_DONE of the tick sent (or the lockstep timeout); LS_TICK again every
+        retry interval meanwhile, so a lost LS_TICK or LS_DONE costs one interval."""
+        rule = self.lockstep
+        now_s = self.wall.now_s()
+        while not self._stop and not rule.may_step(now_s):
+            self.serve(rule.wait_s(now_s, POLL_S))
+            self._heartbeat_while_waiting()
+            now_s = self.wall.now_s()
+            if rule.resend_due(now_s):
+                self.companion.send(ls.tick_message(self.k, self.t_s))
+                rule.resent(now_s)
+
     def _hold_for_companion(self) -> None:
-        """Stand still at t_1 until the first LS_DONE; LS_TICK again every lockstep timeout."""
+        """Stand still at t_1 until the first LS_DONE; LS_TICK again every retry interval."""
         if self.lockstep.synced:
             self._holding = False
             self._wall_origin_s = self.wall.now_s() - self.t_s
             log.info("lockstep: companion answered, simulated time starts")
             return
-        self.serve(0.01)
+        self.serve(POLL_S)
         self._heartbeat_while_waiting()
         now_s = self.wall.now_s()
-        if now_s - self.lockstep.sent_wall_s >= self.lockstep.timeout_s:
+        if now_s - self.lockstep.sent_wall_s >= (self.lockstep.retry_s or self.lockstep.timeout_s):
+            # A HEARTBEAT of the current state first: whenever the companion starts listening,
+            # the first LS_TICK it hears comes after one, so its first tick sees the same.
+            heartbeat = telemetry.build("HEARTBEAT", self._make_snapshot())
+            if heartbeat is not None:
+                self.companion.send(heartbeat)
             self.companion.send(ls.tick_message(self.k, self.t_s))
             self.lockstep.sent(self.k, now_s)
 
     def _heartbeat_while_waiting(self) -> None:
+        """HEARTBEAT at wall-time pace for the ground stations while simulated time stands.
+        Not to the companion: what it hears must follow simulated time alone (determinism)."""
         period = self.params.clock.heartbeat_wall_period_s
         if self.wall.now_s() - self._last_heartbeat_wall_s >= period:
             heartbeat = telemetry.build("HEARTBEAT", self._make_snapshot())
             for link in self.router.links:
-                if heartbeat is not None:
+                if heartbeat is not None and link is not self.companion:
                     link.send(heartbeat)
             if self.drone is not None:
                 self.drone.heartbeat()
@@ -252,8 +268,9 @@ class Bridge:
     # --- one tick ------------------------------------------------------------------------------
 
     def tick(self) -> None:
+        wheel_duty, leg_duty = self._wheel_duty(), self.actuation.leg_duties(self.bus)
         for _ in range(self.substeps):
-            self._physics_step()
+            self.actuation.step(self.plant, self.battery, wheel_duty, leg_duty, self.dt_s)
         self.k += 1
         t_s = self.t_s
         self.sim_clock.set(t_s)
@@ -262,7 +279,7 @@ class Bridge:
         if t_s + 1e-9 >= self._next_gps_s:
             self.gps = self.gps_model.sample(truth)
             self._next_gps_s += self.gps_period_s
-        self._feed_back()
+        self.actuation.feed_back(self.plant, self.bus, self.battery.voltage_v)
         health = SensorHealth(int(self.gps.fix_type), self.battery.state.soc)
         # Read what arrived during the physics first, so a slow step is never mistaken for a
         # silent client by the protocol timers (mission retries, GCS failsafe).
@@ -285,50 +302,6 @@ class Bridge:
             side = out.left if w.is_left else out.right
             duty[w] = side if side is not None else self.bus.duty(Actuator.wheel_motor(w))
         return duty
-
-    def _physics_step(self) -> None:
-        truth = self.plant.truth()
-        volts = self.battery.voltage_v
-        spin = {w: truth.wheels[w].spin_rate_radps for w in Wheel}
-        hip = {w: truth.legs[w].alpha_rate_radps for w in Wheel}
-        leg_duty = {w: self.bus.duty(Actuator.leg_motor(w)) for w in Wheel}
-        wheels = motor_outputs(self.vehicle.wheel_motor, self._wheel_duty(), spin, volts)
-        legs = motor_outputs(self.vehicle.leg_motor, leg_duty, hip, volts)
-        outputs = {Actuator.wheel_motor(w): o for w, o in wheels.items()}
-        outputs.update({Actuator.leg_motor(w): o for w, o in legs.items()})
-        power_w = {a.key: o.electrical_power_w for a, o in outputs.items()}
-        idle_w = self.sim.battery.idle_load_w
-        self.battery.draw(pack_current_a(power_w, idle_w, volts), self.dt_s)
-        self.power = record(self.power, power_w, idle_w, self.dt_s)
-        self._currents = {a: o.current_a for a, o in outputs.items()}
-        self.plant.step(
-            self.dt_s,
-            {w: o.torque_nm for w, o in wheels.items()},
-            {w: o.torque_nm for w, o in legs.items()},
-        )
-
-    def _feed_back(self) -> None:
-        t = self.plant.truth()
-        wheel_cpr = counts_per_rad(self.vehicle, ActuatorKind.WHEEL)
-        leg_cpr = counts_per_rad(self.vehicle, ActuatorKind.LEG)
-        for w in Wheel:
-            wt, lt = t.wheels[w], t.legs[w]
-            self.bus.set_feedback(
-                Actuator.wheel_motor(w),
-                round(wt.spin_angle_rad * wheel_cpr),
-                round(wt.spin_rate_radps * wheel_cpr),
-                self._currents[Actuator.wheel_motor(w)],
-            )
-            leg = Actuator.leg_motor(w)
-            self.bus.set_feedback(
-                leg,
-                # The hips read 0 at their homing stop (wiring alpha_at_zero_deg), as on the rover.
-                encoder_counts(self.wiring.actuators[leg], lt.alpha_rad, leg_cpr),
-                round(lt.alpha_rate_radps * leg_cpr),
-                self._currents[leg],
-            )
-        self.bus.set_knee_angles({w: t.legs[w].beta_rad for w in Wheel})
-        self.bus.set_battery_v(self.battery.voltage_v)
 
     def _make_snapshot(self) -> telemetry.Snapshot:
         b = self.battery.state
@@ -397,3 +370,8 @@ class Bridge:
 
     def ports(self) -> Mapping[str, str]:
         return self.bus.ports()
+
+    @property
+    def power(self) -> PowerLedger:
+        """Energy per motor so far (sitl_bridge.power)."""
+        return self.actuation.power

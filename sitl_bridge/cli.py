@@ -15,6 +15,7 @@ from companion.params.schema import ParamError
 from companion.security import SigningKeyError, read_key_file
 from sitl_bridge.bridge import DEFAULT_HOME, Bridge, BridgeConfig, BridgeError, ClockMode
 from sitl_bridge.mavlink.links import AUTOPILOT_SYSTEM, LinkError
+from sitl_bridge.mavlink.lockstep import RETRY_S
 from sitl_bridge.mavlink.modes import Flavour
 from sitl_bridge.mavlink.signing import LinkGuard, SigningConfig
 
@@ -61,8 +62,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument(
         "--physics",
         choices=["planar", "pybullet"],
-        default="planar",
-        help="plant: planar model (fast) or PyBullet multibody",
+        default="pybullet",
+        help="plant: PyBullet multibody (legs, terrain), or the planar model (fast, flat)",
     )
     p.add_argument(
         "--gcs",
@@ -93,6 +94,13 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         default=None,
         metavar="S",
         help="wall time to wait for LS_DONE (default: bridge.yaml, 1 s)",
+    )
+    p.add_argument(
+        "--lockstep-retry",
+        type=float,
+        default=None,
+        metavar="S",
+        help=f"wall time between copies of LS_TICK while LS_DONE is awaited (default {RETRY_S})",
     )
     p.add_argument(
         "--lockstep-start",
@@ -196,6 +204,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.mission_capacity is not None and args.mission_capacity < 1:
         print("anacleto-sitl: --mission-capacity must be at least 1", file=sys.stderr)
         return 2
+    if args.lockstep_retry is not None and not 0.001 <= args.lockstep_retry <= 10.0:
+        print("anacleto-sitl: --lockstep-retry must be within 0.001-10 s", file=sys.stderr)
+        return 2
     config = BridgeConfig(
         flavour=Flavour(args.autopilot),
         physics=args.physics,
@@ -209,6 +220,7 @@ def main(argv: list[str] | None = None) -> int:
         mission_capacity=args.mission_capacity,
         control_rate_hz=args.control_rate,
         lockstep_timeout_s=args.lockstep_timeout,
+        lockstep_retry_s=args.lockstep_retry,
         duration_s=args.duration,
         params_dir=args.params_dir,
         drone=args.drone,

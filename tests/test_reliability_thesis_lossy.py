@@ -4,6 +4,12 @@ bridge) and the companion, both ways (issue 11): the mission still completes at 
 Runs `tools/sitl_mission.py` as a user runs it, with its bridge's companion endpoint pointed at
 the lossy proxy, which forwards to the companion. The runner has no option for a relay on the
 companion link, so the test wraps its bridge command line (the only change: one port).
+
+A lost LS_TICK or LS_DONE costs one lockstep retry interval (50 ms of wall time), not the 1 s
+lockstep timeout. The companion's heartbeat-loss failsafe is set for a lossy link: the autopilot
+sends HEARTBEAT at 1 Hz, so with the rover's 1.5 s (one lost heartbeat trips it, and the
+companion then stops until a mode is set) 5 % loss stops the mission every twenty seconds or so;
+3.5 s is three heartbeats, as a telemetry radio would be configured.
 """
 
 from __future__ import annotations
@@ -21,10 +27,11 @@ from lossy_proxy import LossyProxy
 
 THESIS = REPO / "missions" / "thesis_goal.plan"
 LOSS = 0.05
+LOSSY_LINK_TIMEOUT = "tuning/runtime.yaml:failsafe.autopilot_timeout_s=3.5"
 
 
 @pytest.mark.sim
-@pytest.mark.timeout(400)
+@pytest.mark.timeout(300)
 def test_thesis_scenario_completes_with_5_percent_loss_on_the_companion_link(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
@@ -47,6 +54,7 @@ def test_thesis_scenario_completes_with_5_percent_loss_on_the_companion_link(
         start_yaw_deg=180.0,  # the thesis scenario starts facing south
         run_dir=tmp_path / "run",
         progress=False,
+        overrides=(LOSSY_LINK_TIMEOUT,),
     )
     try:
         result = sitl_mission.run(opts)

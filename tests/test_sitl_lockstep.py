@@ -46,6 +46,8 @@ def bridge(
             sys.executable,
             "-m",
             "sitl_bridge.cli",
+            "--physics",
+            "planar",
             "--clock",
             "lockstep",
             "--gcs",
@@ -103,6 +105,10 @@ def lockstep_run(seed: int, ticks: int = 100) -> list[tuple[object, ...]]:
             if msg.get_type() == "NAMED_VALUE_INT" and msg.name == "LS_TICK":
                 k = msg.value
                 assert msg.time_boot_ms == k * 20  # t_k = k T, T = 1/50 s
+                if k == last_k:  # a copy sent while our answer was on its way: answer again
+                    seen.pop()
+                    done(companion, msg)
+                    continue
                 assert k == last_k + 1, f"tick {k} after {last_k}"
                 last_k = k
                 if k == 10:
@@ -137,10 +143,10 @@ def test_two_lockstep_runs_with_the_same_seed_give_identical_telemetry() -> None
     assert [a["result"] for a in acks] == ["0", "0", "0"]
 
 
-def test_heartbeats_go_on_while_lockstep_waits_then_it_falls_back_to_real_time() -> None:
+def test_while_lockstep_waits_ls_tick_is_repeated_gcs_heartbeats_go_on_then_real_time() -> None:
     # The wait on tick 5 (2.2 s) stays well inside the lockstep timeout (4 s), so a loaded
     # machine cannot make the bridge give up on the companion while the test still watches.
-    with bridge("--lockstep-timeout", "4.0") as (companion, gcs, _):
+    with bridge("--lockstep-timeout", "4.0", "--lockstep-retry", "0.1") as (companion, gcs, _):
         # Answer ticks 1-4, then sit on tick 5 for 2.2 s of wall time.
         held = None
         while held is None:
@@ -151,22 +157,27 @@ def test_heartbeats_go_on_while_lockstep_waits_then_it_falls_back_to_real_time()
             else:
                 held = msg
         assert held.value == 5
-        heartbeats, ticks = 0, []
+        while gcs.recv_match(blocking=False) is not None:
+            pass  # what the GCS heard before the wait
+        companion_kinds, ticks = [], []
         deadline = time.monotonic() + 2.2
         while time.monotonic() < deadline:
-            msg = companion.recv_match(
-                type=["HEARTBEAT", "NAMED_VALUE_INT"], blocking=True, timeout=0.1
-            )
+            msg = companion.recv_match(blocking=True, timeout=0.1)
             if msg is None:
                 continue
-            if msg.get_type() == "HEARTBEAT":
-                heartbeats += 1
-            else:
+            companion_kinds.append(msg.get_type())
+            if msg.get_type() == "NAMED_VALUE_INT":
                 ticks.append(msg.value)
-        assert ticks == [] and heartbeats >= 2  # simulated time stood still; heartbeats did not
-        gcs_names = set()
-        while (m := gcs.recv_match(type="NAMED_VALUE_INT", blocking=False)) is not None:
-            gcs_names.add(m.name)
+        # Simulated time stood still: the companion heard nothing but copies of LS_TICK 5,
+        # every retry interval (0.1 s; fewer on a loaded host), and no wall-time HEARTBEAT.
+        assert set(companion_kinds) == {"NAMED_VALUE_INT"} and set(ticks) == {5}, companion_kinds
+        assert 5 <= len(ticks) <= 23, len(ticks)
+        gcs_kinds, gcs_names = [], set()
+        while (m := gcs.recv_match(blocking=False)) is not None:
+            gcs_kinds.append(m.get_type())
+            if m.get_type() == "NAMED_VALUE_INT":
+                gcs_names.add(m.name)
+        assert gcs_kinds.count("HEARTBEAT") >= 2  # the ground stations keep their link
         assert not gcs_names & {"LS_TICK", "LS_DONE"}  # lockstep never reaches the GCS
         done(companion, held)
         # Answer up to tick 20, then stop: after the 4 s timeout the bridge runs on by itself.
@@ -174,7 +185,7 @@ def test_heartbeats_go_on_while_lockstep_waits_then_it_falls_back_to_real_time()
         deadline = time.monotonic() + 15
         while time.monotonic() < deadline and last < 40:
             msg = companion.recv_match(type="NAMED_VALUE_INT", blocking=True, timeout=0.5)
-            if msg is None:
+            if msg is None or msg.value == last:  # a copy of the tick just answered
                 continue
             assert msg.value > last
             last = msg.value

@@ -43,7 +43,7 @@ def bridge(*args: str) -> Iterator[mavutil.mavfile]:
         f"udpin:127.0.0.1:{port}", source_system=1, source_component=191
     )
     log = tempfile.TemporaryFile()  # noqa: SIM115 - closed below; a full pipe would stall the bridge
-    cmd = [sys.executable, "-m", "sitl_bridge.cli", "--clock", "lockstep"]
+    cmd = [sys.executable, "-m", "sitl_bridge.cli", "--physics", "planar", "--clock", "lockstep"]
     cmd += ["--gcs", f"udpout:127.0.0.1:{free_udp_port()}", "--companion"]
     cmd += [f"udpout:127.0.0.1:{port}", "--lockstep-timeout", "0.4", *args]
     process = subprocess.Popen(cmd, cwd=REPO, stdout=subprocess.DEVNULL, stderr=log)
@@ -100,12 +100,16 @@ def test_hold_keeps_simulated_time_at_the_first_tick_until_the_companion_answers
         while time.monotonic() < deadline and len(stepped) < 20:
             msg = companion.recv_match(type="NAMED_VALUE_INT", blocking=True, timeout=0.5)
             if msg is not None and msg.name == "LS_TICK" and msg.value > 1:
+                if stepped and msg.value == stepped[-1]:
+                    continue  # a copy of the tick just answered (lockstep retransmission)
                 stepped.append(msg.value)
                 companion.mav.named_value_int_send(msg.time_boot_ms, b"LS_DONE", msg.value)
         assert stepped == list(range(2, 22))  # then in lockstep, one tick per answer
-        # Silent once lockstep has started: real-time pace after the timeout, as before.
+        # Silent once lockstep has started: tick 21 repeated until the timeout, then real-time
+        # pace, as before.
         ticks, _, _ = listen(companion, 20.0, until_tick=60)
-        assert ticks and min(ticks) > 21 and max(ticks) >= 60, ticks
+        assert ticks and min(ticks) >= 21 and max(ticks) >= 60, ticks
+        assert ticks == sorted(ticks)
 
 
 @pytest.mark.sim

@@ -11,6 +11,7 @@ import contextlib
 import csv
 import dataclasses
 import io
+import re
 import shutil
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,7 +25,8 @@ from companion.missionfile import Plan
 from companion.params import load_named
 from companion.params.loader import replace_value
 from companion.params.render import render_yaml
-from companion.params.schema import defaults
+from companion.params.schema import Spec, defaults, specs
+from companion.params.wiring import LinkParams, load_wiring
 from companion.runtime.params import CompanionParams
 from sitl_bridge.bridge import DEFAULT_HOME
 from sitl_bridge.mavlink.config import BridgeParams
@@ -32,6 +34,13 @@ from sitl_bridge.params import SimParams
 from sitl_bridge.sensors import SensorParams
 
 __all__ = ["RunOptions", "bridge_argv", "companion_argv", "prepare_params", "write_truth"]
+
+
+def _reply_timeout_max_s() -> float:
+    """The wiring schema's own upper bound on a reply timeout."""
+    spec = specs(LinkParams)["reply_timeout_s"]
+    assert isinstance(spec, Spec)
+    return spec.hi
 
 
 @dataclass(frozen=True)
@@ -76,9 +85,30 @@ def prepare_params(opts: RunOptions, target: Path) -> tuple[SimParams, Path | No
     sensors = load_named("sim/sensors.yaml", SensorParams, target)
     sensors = replace_value(sensors, "mode", opts.sensors, "--sensors")
     (target / "sim" / "sensors.yaml").write_text(render_yaml(sensors))
+    if not opts.realtime:
+        _lockstep_reply_timeout(target)
     for text in opts.overrides:
         _override(target, text)
     return load_named("sim/sim.yaml", SimParams, target), heightfield
+
+
+def _lockstep_reply_timeout(target: Path) -> None:
+    """In lockstep the companion's serial replies come from the bridge's emulated RoboClaws,
+    which answer as soon as the host schedules them: under load that can be longer than the
+    20 ms a real unit on USB needs, and a reply timeout in wall time would then retry or drop
+    a command, so the run would depend on the host's load. The run's wiring waits as long as
+    the bridge waits for the companion (`clock.lockstep_timeout_s`): an emulator that does not
+    answer for that long is as dead as a companion that does not answer its tick."""
+    bridge = load_named("sim/bridge.yaml", BridgeParams, target)
+    path = target / "wiring.yaml"
+    timeout_s = min(bridge.clock.lockstep_timeout_s, _reply_timeout_max_s())
+    text, count = re.subn(
+        r"(?m)^(\s*reply_timeout_s:)\s*[-+0-9.eE]+", rf"\g<1> {timeout_s:g}", path.read_text()
+    )
+    if count != 1:
+        raise ValueError(f"{path}: expected one link.reply_timeout_s, found {count}")
+    path.write_text(text)
+    load_wiring(path)  # checked as the companion and the bridge will read it
 
 
 def _bridge_takes(*argv: str) -> bool:

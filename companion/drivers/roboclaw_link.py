@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import logging
 import struct
+import termios
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -46,6 +47,9 @@ __all__ = [
 log = logging.getLogger(__name__)
 
 _VERSION_MAX_BYTES = 48  # manual, command 21: "returns up to 48 bytes"
+# A device gone (USB unplugged, the bridge's pty closed): pyserial raises its own error, the
+# OS error, or from tcflush termios.error, which is neither.
+_PORT_ERRORS = (serial.SerialException, OSError, termios.error)
 
 
 class RoboClawError(Exception):
@@ -197,13 +201,13 @@ class PacketSerialPort:
             self._serial.reset_input_buffer()
             self._serial.write(frame)
             self._serial.flush()
-        except (serial.SerialException, OSError) as exc:
+        except _PORT_ERRORS as exc:
             raise RoboClawPortError(self.device, address, command, f"write failed: {exc}") from exc
 
     def _read(self, n: int, address: int, command: int) -> bytes:
         try:
             data = bytes(self._serial.read(n))
-        except (serial.SerialException, OSError) as exc:
+        except _PORT_ERRORS as exc:
             raise RoboClawPortError(self.device, address, command, f"read failed: {exc}") from exc
         if len(data) < n:
             got = "no reply" if not data else f"{len(data)} of {n} bytes"
@@ -225,7 +229,7 @@ class PacketSerialPort:
             self._serial.timeout = INTER_BYTE_GAP_S
             while self._serial.read(256):
                 pass
-        except (serial.SerialException, OSError) as exc:
+        except _PORT_ERRORS as exc:
             raise RoboClawPortError(self.device, address, command, f"read failed: {exc}") from exc
         finally:
             self._serial.timeout = saved

@@ -5,7 +5,12 @@ tick k; the companion answers NAMED_VALUE_INT "LS_DONE" with the same k when its
 is done. The bridge steps to t_{k+1} only after LS_DONE k, unless no companion has answered
 yet, or LS_DONE is `timeout_s` of wall time late: then it runs at real-time pace until the next
 LS_DONE (for the latest tick, or a late one for an older tick: then it waits for the latest).
-This class holds that decision and nothing else; it does no I/O.
+
+Retransmission: UDP may lose either message. While LS_DONE k is awaited, LS_TICK k is sent
+again every `retry_s` of wall time (`resend_due`); the companion runs tick k once and answers
+each copy with LS_DONE k, so a lost message costs one retry interval, not the timeout. The
+timeout, counted from the first LS_TICK k, still declares the companion dead.
+This class holds those decisions and nothing else; it does no I/O.
 """
 
 from __future__ import annotations
@@ -15,12 +20,18 @@ from dataclasses import dataclass
 
 from pymavlink.dialects.v20 import common as mav
 
-__all__ = ["LS_DONE", "LS_TICK", "Lockstep", "done_index", "tick_message"]
+__all__ = ["LS_DONE", "LS_TICK", "RETRY_S", "Lockstep", "done_index", "tick_message"]
 
 log = logging.getLogger(__name__)
 
 LS_TICK = "LS_TICK"
 LS_DONE = "LS_DONE"
+# Wall time between copies of LS_TICK while LS_DONE is awaited: a few companion ticks long
+# (a tick takes 3-10 ms), so a companion that is merely busy is rarely asked twice, and a
+# lost message costs 50 ms instead of the 1 s timeout. (ArduPilot's JSON SITL likewise
+# re-sends an unanswered frame with the same frame_count, which the physics side uses to
+# tell a duplicate from a new step.)
+RETRY_S = 0.05
 
 
 def tick_message(k: int, t_s: float) -> mav.MAVLink_message:
@@ -47,14 +58,39 @@ def is_lockstep(msg: mav.MAVLink_message) -> bool:
 @dataclass
 class Lockstep:
     timeout_s: float
+    retry_s: float | None = None  # None: no retransmission
     synced: bool = False  # a companion is answering: step as soon as it has
     pending_k: int | None = None  # the tick whose LS_DONE is awaited
-    sent_wall_s: float = 0.0
+    sent_wall_s: float = 0.0  # first LS_TICK of `pending_k`
+    resent_wall_s: float = 0.0  # latest LS_TICK of `pending_k`
     late_ticks: int = 0  # how many times the companion missed the timeout
+    resends: int = 0  # LS_TICK copies sent
 
     def sent(self, k: int, wall_s: float) -> None:
         self.pending_k = k
-        self.sent_wall_s = wall_s
+        self.sent_wall_s = self.resent_wall_s = wall_s
+
+    def resend_due(self, wall_s: float) -> bool:
+        """True when LS_TICK `pending_k` should go out again now (then call `resent`)."""
+        return (
+            self.retry_s is not None
+            and self.synced
+            and self.pending_k is not None
+            and wall_s - self.resent_wall_s >= self.retry_s
+        )
+
+    def resent(self, wall_s: float) -> None:
+        self.resent_wall_s = wall_s
+        self.resends += 1
+
+    def wait_s(self, wall_s: float, longest_s: float) -> float:
+        """How long the caller may block for input before the next resend or the timeout."""
+        if not self.synced or self.pending_k is None:
+            return longest_s
+        until = self.sent_wall_s + self.timeout_s
+        if self.retry_s is not None:
+            until = min(until, self.resent_wall_s + self.retry_s)
+        return max(0.0, min(longest_s, until - wall_s))
 
     def done(self, k: int) -> None:
         if self.pending_k is None or k > self.pending_k:

@@ -3,6 +3,7 @@
 Every time field is simulated time: `time_boot_ms`/`time_usec` count from the bridge's t = 0,
 SYSTEM_TIME's UNIX time is `start_unix_time_s` + t. Units and frames as MAVLink defines each
 field (degE7, mm, cm/s, cdeg, mG, mrad/s); the conversions are `companion.wire_units`.
+The state they report is a `Snapshot` (snapshot.py, its types re-exported here).
 The autopilot's own estimate (GLOBAL_POSITION_INT, LOCAL_POSITION_NED, ATTITUDE) is the plant's
 truth, as a well-tuned EKF would give it; the raw sensor messages (RAW_IMU, HIGHRES_IMU,
 GPS_RAW_INT) carry the sensor models' samples with their noise. SIM_STATE carries the truth
@@ -18,21 +19,18 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
-from typing import Protocol
 
 from pymavlink.dialects.v20 import common as mav
 
 from companion import wire_units as wu
-from companion.frames import (
-    Euler,
-    GeoPoint,
-    geodetic_from_ned,
-    ned_from_geodetic,
-    quaternion_from_euler,
-    wrap_pi,
+from companion.frames import ned_from_geodetic, quaternion_from_euler
+from sitl_bridge.mavlink.snapshot import (  # the state types, re-exported in __all__
+    BatteryState,
+    GpsLike,
+    ImuLike,
+    Snapshot,
+    Status,
 )
-from sitl_bridge.plant import PlantTruth
 
 __all__ = [
     "BatteryState",
@@ -43,81 +41,6 @@ __all__ = [
     "build",
     "streamable",
 ]
-
-Vec3 = tuple[float, float, float]
-
-
-class ImuLike(Protocol):
-    """What the bridge needs of an IMU sample (sitl_bridge.sensors.ImuSample fits)."""
-
-    @property
-    def t_s(self) -> float: ...
-    @property
-    def accel_frd_mps2(self) -> Vec3: ...
-    @property
-    def gyro_frd_radps(self) -> Vec3: ...
-
-
-class GpsLike(Protocol):
-    """What the bridge needs of a GPS fix (sitl_bridge.sensors.GpsSample fits)."""
-
-    @property
-    def t_s(self) -> float: ...
-    @property
-    def lat_deg(self) -> float: ...
-    @property
-    def lon_deg(self) -> float: ...
-    @property
-    def alt_m(self) -> float: ...
-    @property
-    def vel_ned_mps(self) -> Vec3: ...
-    @property
-    def fix_type(self) -> int: ...
-    @property
-    def satellites(self) -> int: ...
-    @property
-    def hdop(self) -> float: ...
-    @property
-    def h_acc_m(self) -> float: ...
-    @property
-    def vel_acc_mps(self) -> float: ...
-
-
-@dataclass(frozen=True)
-class BatteryState:
-    voltage_v: float
-    current_a: float
-    consumed_ah: float
-    remaining_frac: float  # 0..1
-
-
-@dataclass(frozen=True)
-class Status:
-    """The autopilot's own state, as the heartbeat and status messages report it."""
-
-    mav_autopilot: int
-    base_mode: int
-    custom_mode: int
-    system_status: int
-    armed: bool
-    mission_seq: int
-    mission_total: int
-    mission_running: bool
-    servo_pwm_us: tuple[int, ...]  # 16 outputs
-    guided_target: GeoPoint | None
-
-
-@dataclass(frozen=True)
-class Snapshot:
-    t_s: float
-    truth: PlantTruth
-    imu: ImuLike
-    gps: GpsLike
-    battery: BatteryState
-    home: GeoPoint
-    unix_time_s: float
-    status: Status
-    origin: GeoPoint  # where the plant's NED frame is anchored (fixed for the whole run)
 
 
 def _ms(t_s: float) -> int:
@@ -230,28 +153,17 @@ def _highres_imu(s: Snapshot) -> mav.MAVLink_message:
     )
 
 
-def _euler(s: Snapshot) -> Euler:
-    """The plant's attitude with yaw wrapped: a plant may integrate yaw past ±π."""
-    e = s.truth.attitude
-    return Euler(e.roll_rad, e.pitch_rad, wrap_pi(e.yaw_rad))
-
-
 def _attitude(s: Snapshot) -> mav.MAVLink_message:
-    e, w = _euler(s), s.truth.omega_frd_radps
+    e, w = s.euler, s.truth.omega_frd_radps
     return mav.MAVLink_attitude_message(_ms(s.t_s), e.roll_rad, e.pitch_rad, e.yaw_rad, *w)
-
-
-def _position(s: Snapshot) -> GeoPoint:
-    n, e, d = s.truth.pos_ned_m
-    return geodetic_from_ned(n, e, d, s.origin)
 
 
 def _sim_state(s: Snapshot) -> mav.MAVLink_message:
     """The simulator's truth (ArduPilot SITL's SIM_STATE): attitude, body rates, specific
     force (what an ideal accelerometer reads, FRD), position and NED velocity."""
-    t, e = s.truth, _euler(s)
+    t, e = s.truth, s.euler
     q = quaternion_from_euler(e)
-    p = _position(s)
+    p = s.position
     return mav.MAVLink_sim_state_message(
         q.w,
         q.x,
@@ -274,7 +186,7 @@ def _sim_state(s: Snapshot) -> mav.MAVLink_message:
 
 
 def _global_position_int(s: Snapshot) -> mav.MAVLink_message:
-    p = _position(s)
+    p = s.position
     vn, ve, vd = s.truth.vel_ned_mps
     hdg = wu.cdeg_from_rad(s.truth.attitude.yaw_rad) % 36000
     return mav.MAVLink_global_position_int_message(
@@ -301,7 +213,7 @@ def _vfr_hud(s: Snapshot) -> mav.MAVLink_message:
     speed = math.hypot(vn, ve)
     hdg = round(math.degrees(s.truth.attitude.yaw_rad)) % 360
     throttle = max(abs(p - 1500) for p in s.status.servo_pwm_us[:4]) // 5
-    alt = _position(s).alt_m
+    alt = s.position.alt_m
     return mav.MAVLink_vfr_hud_message(speed, speed, hdg, min(100, throttle), alt, -vd)
 
 
@@ -391,7 +303,7 @@ def _position_target_global_int(s: Snapshot) -> mav.MAVLink_message | None:
 
 
 def attitude_quaternion(s: Snapshot) -> mav.MAVLink_message:
-    q = quaternion_from_euler(_euler(s))
+    q = quaternion_from_euler(s.euler)
     w = s.truth.omega_frd_radps
     return mav.MAVLink_attitude_quaternion_message(
         _ms(s.t_s), q.w, q.x, q.y, q.z, *w, [0.0, 0.0, 0.0, 0.0]
