@@ -163,6 +163,7 @@ def test_gps_update_is_the_kalman_update_of_the_delayed_state() -> None:
     x0[S.SPEED], x0[S.GYRO_BIAS] = prior.speed_mps, prior.gyro_bias_radps
     x0[S.ACCEL_BIAS], x0[S.ODO_SCALE] = prior.accel_bias_mps2, prior.odometry_scale_error
     x0[S.GPS_BIAS_N], x0[S.GPS_BIAS_E] = prior.gps_bias_north_m, prior.gps_bias_east_m
+    x0[S.HEADING_BIAS] = prior.heading_bias_rad
     P0 = np.array(prior.covariance)
     z = np.array([0.8, -0.6])
     R = np.eye(2) * (1.0**2 - est_params.gps.bias_sigma_m**2)  # h_acc 1 m, less the drift
@@ -214,7 +215,9 @@ def test_short_glitch_is_ridden_out_and_persistent_offset_accepted_after_timeout
 
 
 def test_outage_dead_reckons_reports_growing_uncertainty_and_holds_above_its_bound() -> None:
-    est = Estimator(params(health={"max_horizontal_sigma_m": 0.6}), HOME)
+    est = Estimator(
+        params(health={"max_horizontal_sigma_m": 0.6, "resume_horizontal_sigma_m": 0.4}), HOME
+    )
     rover = Rover(est, yaw_rad=-2.0, speed_mps=0.5)
     rover.run(30.0)
     rover.gps_on = False
@@ -231,6 +234,24 @@ def test_outage_dead_reckons_reports_growing_uncertainty_and_holds_above_its_bou
     rover.gps_on = True
     rover.run(5.0)
     assert est.status().position_ok and est.status().gps_state is GpsState.OK
+    assert est.status().horizontal_sigma_m <= 0.4  # back under the resume bound
+
+
+def test_the_hold_does_not_flicker_at_its_bound() -> None:
+    """Once unfit, the position is fit again only below the resume bound (hysteresis)."""
+    p = params(health={"max_horizontal_sigma_m": 0.6, "resume_horizontal_sigma_m": 0.3})
+    est = Estimator(p, HOME)
+    rover = Rover(est, yaw_rad=1.0, speed_mps=0.5)
+    rover.run(30.0)
+    rover.gps_on = False
+    while est.status().position_ok:
+        rover.tick()
+    rover.gps_on = True
+    while est.status().horizontal_sigma_m > 0.3:
+        assert not est.status().position_ok
+        rover.tick()
+    rover.tick()
+    assert est.status().position_ok
 
 
 def test_offset_after_a_long_outage_is_accepted_at_once_past_the_glitch_radius() -> None:
@@ -371,3 +392,42 @@ def test_a_tick_gives_the_same_answer_whatever_order_its_messages_were_read() ->
         results.append(status)
     assert results[0] == results[1]
     assert results[0].aligned
+
+
+def test_autopilot_heading_is_fused_at_most_every_interval() -> None:
+    p = params(heading={"use": "fuse", "interval_s": 0.2})
+    est = Estimator(p, HOME)
+    rover = Rover(est)
+    fused_at = []
+    for _ in range(3 * round(RATE_HZ)):
+        rover.tick()
+        inn = {i.source: i for i in est.status().innovations}.get("heading")
+        if inn is not None and (not fused_at or inn.t_s != fused_at[-1]):
+            fused_at.append(inn.t_s)
+    gaps = np.diff(fused_at)
+    assert len(fused_at) >= 13 and gaps.min() >= 0.2 - 1e-9 and gaps.max() <= 0.2 + 0.03
+
+
+def test_a_steady_heading_offset_goes_into_its_state_not_into_the_yaw() -> None:
+    """The autopilot's yaw reads 3 deg off: driving straight north with GPS, the filter learns
+    the offset as the autopilot's error and keeps its own yaw on the GPS course."""
+    est = Estimator(params(heading={"use": "fuse"}), HOME)
+    rover = Rover(est, speed_mps=0.5)
+    offset = math.radians(3.0)
+    real_fuse = est.fuse_attitude
+    est.fuse_attitude = lambda att: real_fuse(  # type: ignore[method-assign]
+        dataclasses.replace(att, yaw_rad=att.yaw_rad + offset)
+    )
+    rover.run(120.0)
+    status = est.status()
+    assert abs(status.yaw_rad) < math.radians(1.0)
+    assert status.heading_bias_rad == pytest.approx(offset, abs=math.radians(1.0))
+
+
+def test_sideways_slide_noise_grows_with_the_yaw_rate() -> None:
+    from companion.estimation.model import lateral_noise
+
+    p = defaults(EstimationParams)
+    straight, turning = lateral_noise(p, 0.0), lateral_noise(p, 0.5)
+    assert straight == p.process.lateral_speed_noise
+    assert turning == pytest.approx(straight + 0.5 * p.process.lateral_turn_noise)

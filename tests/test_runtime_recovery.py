@@ -1,10 +1,11 @@
 """Failsafe recovery (issue 11): after an autopilot link loss while armed the rover stays
-stopped when the link returns until another mode or a disarm, or resumes by parameter."""
+stopped when the link returns until another mode or a disarm, or resumes by parameter; the
+navigation failsafe (the estimate's uncertainty above its bound) follows the same rules."""
 
 from __future__ import annotations
 
 from companion.link.modes import Mode
-from companion.runtime.behaviour import Recovery, recovery_step
+from companion.runtime.behaviour import PositionHold, Recovery, position_hold_step, recovery_step
 
 
 def _run(steps: list[tuple[bool, bool, Mode]], resume: bool) -> tuple[Recovery, list[str]]:
@@ -42,3 +43,53 @@ def test_resume_on_recovery_carries_on_and_says_so() -> None:
 def test_a_loss_while_disarmed_stops_nothing() -> None:
     state, said = _run([(False, False, Mode.AUTO), (True, False, Mode.AUTO)], resume=False)
     assert state.stopped_in is None and said == []
+
+
+# --- the navigation failsafe: the estimate's uncertainty above its bound -------------------
+
+
+def _hold(
+    steps: list[tuple[bool, bool, Mode]], resume: bool
+) -> tuple[PositionHold, list[str], list[bool]]:
+    state, said, stopped = PositionHold(), [], []
+    for position_ok, armed, mode in steps:
+        state, text = position_hold_step(state, position_ok, "sigma 2.6 m", armed, mode, resume)
+        stopped.append(state.stopped)
+        if text is not None:
+            said.append(text)
+    return state, said, stopped
+
+
+def test_unfit_position_holds_and_says_why_once() -> None:
+    _, said, stopped = _hold(
+        [(True, True, Mode.AUTO), (False, True, Mode.AUTO), (False, True, Mode.AUTO)], False
+    )
+    assert stopped == [False, True, True]
+    assert said == ["companion: holding, sigma 2.6 m"]
+
+
+def test_position_back_stays_stopped_until_another_mode() -> None:
+    state, said, stopped = _hold(
+        [
+            (False, True, Mode.AUTO),
+            (True, True, Mode.AUTO),
+            (True, True, Mode.AUTO),
+            (True, True, Mode.HOLD),
+        ],
+        False,
+    )
+    assert stopped == [True, True, True, False]
+    assert said[1] == "companion: position fit again, stopped until a mode is set (AUTO now)"
+    assert said[2] == "companion: mode HOLD set, position hold cleared"
+    assert state == PositionHold()
+
+
+def test_position_back_resumes_by_parameter_and_says_so() -> None:
+    _, said, stopped = _hold([(False, True, Mode.AUTO), (True, True, Mode.AUTO)], True)
+    assert stopped == [True, False]
+    assert said[-1] == "companion: position fit again, resuming AUTO"
+
+
+def test_position_back_while_disarmed_leaves_nothing_to_clear() -> None:
+    state, _, stopped = _hold([(False, False, Mode.AUTO), (True, False, Mode.AUTO)], False)
+    assert stopped == [True, False] and state == PositionHold()

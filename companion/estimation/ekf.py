@@ -22,8 +22,9 @@ Flow, all in the companion's clock:
   that grows with slip; standing still it also fuses zero yaw rate to learn the gyro bias.
 - `fuse_attitude(att)` takes the autopilot's tilt for the prediction and its yaw to
   initialise (or, with `heading.use: fuse`, as a measurement).
-- `status()` is the output record; during an outage the horizontal uncertainty grows and
-  above `health.max_horizontal_sigma_m` the record says the position is not fit to navigate.
+- `status()` is the output record (one call per control tick); during an outage the horizontal
+  uncertainty grows and above `health.max_horizontal_sigma_m` the record says the position is
+  not fit to navigate, until it falls below `health.resume_horizontal_sigma_m`.
 """
 
 from __future__ import annotations
@@ -45,6 +46,9 @@ from companion.estimation.model import (
     gps_position_jacobian,
     gps_velocity_h,
     gps_velocity_jacobian,
+    heading_h,
+    heading_jacobian,
+    lateral_noise,
     odometry_h,
     odometry_jacobian,
     process,
@@ -104,6 +108,8 @@ class Estimator:
         self._gps_resets = 0
         self._innovations: dict[str, Innovation] = {}
         self._last_input: ProcessInput | None = None
+        self._last_heading_t_s = -math.inf
+        self._unfit = False  # the uncertainty passed the bound and has not come back under
 
     # --- inputs ---------------------------------------------------------------------------
 
@@ -130,7 +136,7 @@ class Estimator:
         self._last_input = u
         ekf = self._ekf
         ekf.F = process_jacobian(ekf.x, u, self._p, dt_s)
-        ekf.Q = process_noise(ekf.x, self._p, dt_s)
+        ekf.Q = process_noise(ekf.x, self._p, dt_s, yaw_rate_radps(ekf.x, u))
         ekf.fx = lambda x: process(x, u, self._p, dt_s)
         ekf.predict()
         self._history.append(imu.t_s, ekf.x)
@@ -138,18 +144,24 @@ class Estimator:
     def fuse_attitude(self, att: AttitudeInput) -> None:
         self._t_s = max(self._t_s, att.t_s)
         self._attitude = att
-        if not self._aligned or self._p.heading.use != "fuse":
+        heading = self._p.heading
+        if not self._aligned or heading.use != "fuse":
             return
-        H = np.zeros((1, DIM_X))
-        H[0, S.YAW] = 1.0
+        # The autopilot's yaw comes from its own filter: its error is slow (compass, course),
+        # not white at the message rate, so it is taken as an independent measurement only
+        # every `interval_s` (else the filter would trust it far beyond its accuracy).
+        if att.t_s - self._last_heading_t_s < heading.interval_s:
+            return
+        self._last_heading_t_s = att.t_s
+        x = self._ekf.x
         self._fuse(
             "heading",
             att.t_s,
             np.array([att.yaw_rad]),
-            H,
-            np.array([self._ekf.x[S.YAW]]),
-            np.array([[self._p.heading.noise_rad**2]]),
-            self._p.heading.gate_sigma,
+            heading_jacobian(x),
+            heading_h(x),
+            np.array([[heading.white_noise_rad**2]]),
+            heading.gate_sigma,
             residual=residual_angle,
         )
 
@@ -176,7 +188,8 @@ class Estimator:
         if gps.vel_ned_mps is not None:
             vel_m = max(p.vel_noise_mps, gps.vel_acc_mps or 0.0)
             # The sideways slide of a turn is not in the model: count it as velocity noise.
-            r_vel = np.eye(2) * (vel_m**2 + self._p.process.lateral_speed_noise**2)
+            rate = yaw_rate_radps(x_then, self._last_input) if self._last_input else 0.0
+            r_vel = np.eye(2) * (vel_m**2 + lateral_noise(self._p, rate) ** 2)
             self._fuse(
                 "gps_vel",
                 gps.t_s,
@@ -219,7 +232,14 @@ class Estimator:
         p = self._p.odometry
         wheel_mps = 0.5 * (odo.left_speed_mps + odo.right_speed_mps)
         slip = min(max(odo.slip_ratio, -1.0), 0.95)
-        sigma = p.speed_noise_mps + p.slip_noise_gain * abs(slip) * abs(wheel_mps)
+        # Turning, a skid-steer's wheels scrub: their mean speed misreads the ground speed by
+        # a part of the left-right difference (SPEC §3: the wheels slide about the ICR).
+        half_diff = 0.5 * abs(odo.left_speed_mps - odo.right_speed_mps)
+        sigma = (
+            p.speed_noise_mps
+            + p.slip_noise_gain * abs(slip) * abs(wheel_mps)
+            + p.turn_noise_gain * half_diff
+        )
         x = self._ekf.x
         self._fuse(
             "odometry",
@@ -251,7 +271,10 @@ class Estimator:
         x, P = self._ekf.x, self._ekf.P
         horizontal = _largest_sigma_m(P[0:2, 0:2]) if self._aligned else 0.0
         gps_state = self._gps_state()
-        limit = self._p.health.max_horizontal_sigma_m
+        # Hysteresis: once above the bound, fit again only below the lower resume bound, so
+        # the hold does not flicker while the uncertainty hovers at the bound.
+        h = self._p.health
+        limit = h.resume_horizontal_sigma_m if self._unfit else h.max_horizontal_sigma_m
         if not self._aligned:
             ok, reason = False, "waiting for a usable GPS fix and the autopilot's attitude"
         elif horizontal > limit:
@@ -262,6 +285,7 @@ class Estimator:
             )
         else:
             ok, reason = True, ""
+        self._unfit = self._aligned and not ok
         return EstimatorStatus(
             t_s=self._t_s,
             aligned=self._aligned,
@@ -275,6 +299,7 @@ class Estimator:
             gps_bias_north_m=float(x[S.GPS_BIAS_N]),
             gps_bias_east_m=float(x[S.GPS_BIAS_E]),
             odometry_scale_error=float(x[S.ODO_SCALE]),
+            heading_bias_rad=float(x[S.HEADING_BIAS]),
             horizontal_sigma_m=horizontal,
             yaw_sigma_rad=float(math.sqrt(P[S.YAW, S.YAW])),
             speed_sigma_mps=float(math.sqrt(P[S.SPEED, S.SPEED])),
@@ -321,7 +346,14 @@ class Estimator:
             P[i, i] = r_pos[0, 0] + sigma_b2
             P[b, b] = sigma_b2
             P[i, b] = P[b, i] = -sigma_b2
-        P[S.YAW, S.YAW] = heading.noise_rad**2 if heading.use != "off" else math.pi**2
+        if heading.use == "off":
+            P[S.YAW, S.YAW] = math.pi**2
+        else:
+            # z = ψ + b_h + white: the initial yaw inherits the autopilot's slow error,
+            # anti-correlated with the error state, as the position does the GPS drift.
+            P[S.YAW, S.YAW] = heading.noise_rad**2 + heading.white_noise_rad**2
+            P[S.YAW, S.HEADING_BIAS] = P[S.HEADING_BIAS, S.YAW] = -(heading.noise_rad**2)
+        P[S.HEADING_BIAS, S.HEADING_BIAS] = heading.noise_rad**2
         P[S.SPEED, S.SPEED] = h.init_speed_sigma_mps**2
         P[S.GYRO_BIAS, S.GYRO_BIAS] = h.init_gyro_bias_sigma_radps**2
         P[S.ACCEL_BIAS, S.ACCEL_BIAS] = h.init_accel_bias_sigma_mps2**2

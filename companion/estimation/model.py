@@ -3,7 +3,7 @@
 State (NED about home, yaw clockwise from north, SI):
 
     x = [north_m, east_m, yaw_rad, speed_mps, gyro_bias_radps, accel_bias_mps2,
-         gps_bias_north_m, gps_bias_east_m, odometry_scale_error]
+         gps_bias_north_m, gps_bias_east_m, odometry_scale_error, heading_bias_rad]
 
 A skid-steer rover moves along its body x axis (the small sideways slide of a turn enters as
 process noise), so one forward speed replaces a 2-D velocity. The yaw-rate bias is the z gyro's;
@@ -20,7 +20,11 @@ Process (Euler step of dt at IMU rate; tilt from the autopilot's attitude):
     yaw rate r = (ω_y sin φ + (ω_z - b_g) cos φ) / cos θ     (Z-Y-X Euler kinematics)
     a = f_x - g sin θ - b_a                                  (specific force minus gravity)
     N += v cos θ cos ψ dt,  E += v cos θ sin ψ dt,  ψ += r dt,  v += a dt
-    β_GPS *= exp(-dt/τ)
+    β_GPS *= exp(-dt/τ),  b_h *= exp(-dt/τ_h)
+
+The autopilot's yaw is the output of its own filter (compass, GPS course): its error b_h is
+slow, a second Gauss-Markov state, so fusing it pins the heading's changes (the gyro bias)
+without claiming the absolute heading better than the autopilot knows it.
 """
 
 from __future__ import annotations
@@ -43,6 +47,9 @@ __all__ = [
     "gps_position_jacobian",
     "gps_velocity_h",
     "gps_velocity_jacobian",
+    "heading_h",
+    "heading_jacobian",
+    "lateral_noise",
     "odometry_h",
     "odometry_jacobian",
     "process",
@@ -65,6 +72,7 @@ class S(IntEnum):
     GPS_BIAS_N = 6
     GPS_BIAS_E = 7
     ODO_SCALE = 8
+    HEADING_BIAS = 9
 
 
 DIM_X = len(S)
@@ -100,6 +108,7 @@ def process(x: np.ndarray, u: ProcessInput, params: EstimationParams, dt_s: floa
     out[S.SPEED] += accel * dt_s
     out[S.GPS_BIAS_N] *= phi
     out[S.GPS_BIAS_E] *= phi
+    out[S.HEADING_BIAS] *= math.exp(-dt_s / params.heading.bias_time_constant_s)
     return out
 
 
@@ -118,10 +127,20 @@ def process_jacobian(
     phi = math.exp(-dt_s / params.gps.bias_time_constant_s)
     F[S.GPS_BIAS_N, S.GPS_BIAS_N] = phi
     F[S.GPS_BIAS_E, S.GPS_BIAS_E] = phi
+    F[S.HEADING_BIAS, S.HEADING_BIAS] = math.exp(-dt_s / params.heading.bias_time_constant_s)
     return F
 
 
-def process_noise(x: np.ndarray, params: EstimationParams, dt_s: float) -> np.ndarray:
+def lateral_noise(params: EstimationParams, yaw_rate: float) -> float:
+    """Spectral density of the sideways slide: small driving straight, growing in a turn
+    (the instantaneous centre of rotation moves along the body x axis, v_y = -x_ICR·ω, SPEC §3)."""
+    p = params.process
+    return p.lateral_speed_noise + p.lateral_turn_noise * abs(yaw_rate)
+
+
+def process_noise(
+    x: np.ndarray, params: EstimationParams, dt_s: float, yaw_rate: float = 0.0
+) -> np.ndarray:
     """Q for one step: spectral densities × dt; the sideways slide along the body y axis."""
     p = params.process
     Q = np.zeros((DIM_X, DIM_X))
@@ -130,12 +149,14 @@ def process_noise(x: np.ndarray, params: EstimationParams, dt_s: float) -> np.nd
     Q[S.GYRO_BIAS, S.GYRO_BIAS] = p.gyro_bias_walk**2 * dt_s
     Q[S.ACCEL_BIAS, S.ACCEL_BIAS] = p.accel_bias_walk**2 * dt_s
     lateral = np.array([-math.sin(x[S.YAW]), math.cos(x[S.YAW])])  # body y in NED
-    Q[0:2, 0:2] = np.outer(lateral, lateral) * p.lateral_speed_noise**2 * dt_s
+    Q[0:2, 0:2] = np.outer(lateral, lateral) * lateral_noise(params, yaw_rate) ** 2 * dt_s
     phi = math.exp(-dt_s / params.gps.bias_time_constant_s)
     gm = params.gps.bias_sigma_m**2 * (1.0 - phi * phi)  # keeps the bias variance stationary
     Q[S.GPS_BIAS_N, S.GPS_BIAS_N] = gm
     Q[S.GPS_BIAS_E, S.GPS_BIAS_E] = gm
     Q[S.ODO_SCALE, S.ODO_SCALE] = p.odometry_scale_walk**2 * dt_s
+    phi_h = math.exp(-dt_s / params.heading.bias_time_constant_s)
+    Q[S.HEADING_BIAS, S.HEADING_BIAS] = params.heading.noise_rad**2 * (1.0 - phi_h * phi_h)
     return Q
 
 
@@ -166,6 +187,17 @@ def gps_velocity_jacobian(x: np.ndarray) -> np.ndarray:
     H[0, S.SPEED] = math.cos(yaw)
     H[1, S.YAW] = speed * math.cos(yaw)
     H[1, S.SPEED] = math.sin(yaw)
+    return H
+
+
+def heading_h(x: np.ndarray) -> np.ndarray:
+    """The autopilot reports the heading plus its slowly varying error."""
+    return np.array([wrap_pi(float(x[S.YAW] + x[S.HEADING_BIAS]))])
+
+
+def heading_jacobian(x: np.ndarray) -> np.ndarray:
+    H = np.zeros((1, DIM_X))
+    H[0, S.YAW] = H[0, S.HEADING_BIAS] = 1.0
     return H
 
 

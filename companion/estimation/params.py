@@ -30,7 +30,10 @@ class ProcessParams:
         0.05, "m/s^2/sqrt(Hz)", 1e-5, 10.0, "forward acceleration noise, unmodelled terms included"
     )
     lateral_speed_noise: float = number(
-        0.03, "m/s/sqrt(Hz)", 0.0, 5.0, "sideways sliding of the skid-steer chassis, as noise"
+        0.005, "m/s/sqrt(Hz)", 0.0, 5.0, "sideways sliding of the chassis driving straight"
+    )
+    lateral_turn_noise: float = number(
+        0.05, "m/s/sqrt(Hz) per rad/s", 0.0, 5.0, "extra sideways sliding per unit of yaw rate"
     )
     gyro_bias_walk: float = number(1e-4, "rad/s/sqrt(s)", 0.0, 0.1, "yaw-rate bias random walk")
     accel_bias_walk: float = number(
@@ -85,6 +88,9 @@ class OdometryParams:
     slip_noise_gain: float = number(
         1.0, "", 0.0, 100.0, "extra noise per unit of |slip ratio| × wheel speed"
     )
+    turn_noise_gain: float = number(
+        0.2, "", 0.0, 100.0, "extra noise per m/s of half the left-right speed difference (skid)"
+    )
     gate_sigma: float = number(5.0, "sigma", 1.0, 100.0, "odometry innovation gate")
     stationary_speed_mps: float = number(
         0.005, "m/s", 0.0, 0.5, "both sides slower than this: standing still, gyro bias fused"
@@ -97,11 +103,22 @@ class OdometryParams:
 @dataclass(frozen=True)
 class HeadingParams:
     use: str = choice(
-        "init",
+        "fuse",
         ("init", "fuse", "off"),
         "autopilot yaw: initial heading only, fused continuously, or unused",
     )
-    noise_rad: float = number(5.0, "deg", 0.1, 90.0, "autopilot yaw error, 1σ (compass)")
+    noise_rad: float = number(
+        3.0, "deg", 0.1, 90.0, "slowly varying autopilot yaw error, 1σ (compass, its EKF)"
+    )
+    bias_time_constant_s: float = number(
+        300.0, "s", 1.0, 10000.0, "its correlation time (a Gauss-Markov state of the filter)"
+    )
+    white_noise_rad: float = number(
+        0.5, "deg", 0.01, 30.0, "fast autopilot yaw noise, 1σ, at the fusion interval"
+    )
+    interval_s: float = number(
+        0.2, "s", 0.0, 60.0, "fuse it at most this often (its fast noise is white at this rate)"
+    )
     gate_sigma: float = number(5.0, "sigma", 1.0, 100.0, "heading innovation gate")
 
 
@@ -110,8 +127,14 @@ class HealthParams:
     max_horizontal_sigma_m: float = number(
         2.5, "m", 0.1, 100.0, "above this 1σ position uncertainty the rover holds"
     )
+    resume_horizontal_sigma_m: float = number(
+        1.5, "m", 0.05, 100.0, "after that, fit to drive again only below this (hysteresis)"
+    )
     start_horizontal_sigma_m: float = number(
-        0.2, "m", 0.01, 100.0, "a mission starts only below this 1σ uncertainty (pre-arm check)"
+        0.3, "m", 0.01, 100.0, "the rover first drives only below this 1σ uncertainty"
+    )
+    signal_rate_hz: float = number(
+        1.0, "Hz", 0.0, 10.0, "state, σ and innovation test ratios as NAMED_VALUE_FLOAT (0: off)"
     )
     init_speed_sigma_mps: float = number(0.1, "m/s", 0.001, 10.0, "initial speed uncertainty")
     init_gyro_bias_sigma_radps: float = number(
@@ -136,6 +159,10 @@ class EstimationParams:
     def __post_init__(self) -> None:
         if self.gps.glitch_timeout_s <= self.gps.lost_timeout_s:
             raise ParamError("gps.glitch_timeout_s must exceed gps.lost_timeout_s")
+        if self.health.resume_horizontal_sigma_m > self.health.max_horizontal_sigma_m:
+            raise ParamError(
+                "health.resume_horizontal_sigma_m must not exceed max_horizontal_sigma_m"
+            )
         if self.health.start_horizontal_sigma_m > self.health.max_horizontal_sigma_m:
             raise ParamError(
                 "health.start_horizontal_sigma_m must not exceed max_horizontal_sigma_m"

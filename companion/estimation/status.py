@@ -41,6 +41,7 @@ class EstimatorStatus:
     gps_bias_north_m: float
     gps_bias_east_m: float
     odometry_scale_error: float  # k: slip-corrected encoders read v·(1 + k)
+    heading_bias_rad: float  # the autopilot's yaw minus the estimate's (its slow error)
     horizontal_sigma_m: float  # 1σ along the worst horizontal direction
     yaw_sigma_rad: float
     speed_sigma_mps: float
@@ -75,6 +76,7 @@ class EstimatorStatus:
             "gps_bias_north_m": self.gps_bias_north_m,
             "gps_bias_east_m": self.gps_bias_east_m,
             "odometry_scale_error": self.odometry_scale_error,
+            "heading_bias_rad": self.heading_bias_rad,
             "horizontal_sigma_m": self.horizontal_sigma_m,
             "gps_resets": float(self.gps_resets),
             "position_ok": float(self.position_ok),

@@ -8,7 +8,9 @@ new point, so a loiter with a target set after it began is GUIDED there.
 After an autopilot link loss while armed (the failsafe: wheels at zero), the rover stays
 STOPPED when the link returns (wheels at zero, legs holding) until the autopilot reports
 another mode or a disarm, as ArduPilot Rover stays in HOLD after its failsafe; with
-`failsafe.resume_on_recovery` the mode in force carries on at once (`recovery_step`).
+`failsafe.resume_on_recovery` the mode in force carries on at once (`recovery_step`). The
+navigation failsafe (`position_hold_step`: the estimate's uncertainty above its bound) follows
+the same rules when the position is fit again.
 """
 
 from __future__ import annotations
@@ -25,8 +27,10 @@ from companion.wire_units import deg_from_degE7
 __all__ = [
     "Activity",
     "GuidedTarget",
+    "PositionHold",
     "Recovery",
     "choose_activity",
+    "position_hold_step",
     "recovery_step",
     "target_from_message",
 ]
@@ -99,6 +103,41 @@ def recovery_step(
         )
     if state.stopped_in is not None and (not armed or mode is not state.stopped_in):
         return Recovery(), f"companion: mode {mode.name} set, failsafe stop cleared"
+    return state, None
+
+
+@dataclass(frozen=True)
+class PositionHold:
+    """The navigation failsafe (ArduPilot Rover's EKF failsafe, FS_EKF_ACTION = hold): the
+    position is unfit to drive on (its uncertainty above the bound), or was and is fit again
+    but the rover waits for a mode, as after the link failsafe (`recovery_step`)."""
+
+    holding: bool = False
+    stopped_in: Mode | None = None  # fit again: stopped until the mode differs from this one
+
+    @property
+    def stopped(self) -> bool:
+        return self.holding or self.stopped_in is not None
+
+
+def position_hold_step(
+    state: PositionHold, position_ok: bool, reason: str, armed: bool, mode: Mode, resume: bool
+) -> tuple[PositionHold, str | None]:
+    """The next navigation-failsafe state, and the STATUSTEXT to say when it changes (else
+    None). `reason` says why the position is unfit; `resume` is `failsafe.resume_on_recovery`."""
+    if not position_ok:
+        if state.holding:
+            return state, None
+        return PositionHold(True), f"companion: holding, {reason}"
+    if state.holding:
+        if resume or not armed:
+            return PositionHold(), f"companion: position fit again, resuming {mode.name}"
+        return (
+            PositionHold(False, mode),
+            f"companion: position fit again, stopped until a mode is set ({mode.name} now)",
+        )
+    if state.stopped_in is not None and (not armed or mode is not state.stopped_in):
+        return PositionHold(), f"companion: mode {mode.name} set, position hold cleared"
     return state, None
 
 

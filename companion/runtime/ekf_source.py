@@ -8,13 +8,21 @@ the encoders' companion-clock stamps are moved onto it by the offset measured wh
 ATTITUDE arrived. In SITL both clocks are the simulator's and the offset is zero.
 
 The filter is made when the reference (home) is known and made again if home moves.
+
+What the runtime steers by (`NavState.valid`): the filter's position, once its uncertainty has
+first fallen below `health.start_horizontal_sigma_m` (the rover does not set off on the first
+few fixes), and while it stays below `health.max_horizontal_sigma_m`. Above that bound (a long
+GPS outage) the rover holds and says why; when the position is fit again it carries on only as
+the link failsafe's recovery rules say (`behaviour.position_hold_step`). With a MAVLink
+connection it tells the GCS: STATUSTEXT for the hold, the start and GPS state changes, and the
+state, σ and innovation test ratios as NAMED_VALUE_FLOAT at `health.signal_rate_hz`.
 """
 
 from __future__ import annotations
 
 import logging
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import Any
 
 from companion.drivers.roboclaw_actuators import MotorFeedback
@@ -28,10 +36,14 @@ from companion.estimation import (
     TickInputs,
     run_tick,
 )
+from companion.estimation.status import EstimatorStatus, GpsState
 from companion.frames import GeoPoint
+from companion.gcs.status import Announcer, SignalSender
 from companion.geometry import Wheel
+from companion.link.modes import Mode
 from companion.link.telemetry import Telemetry
 from companion.params.wiring import Actuator, ActuatorKind
+from companion.runtime.behaviour import PositionHold, position_hold_step
 from companion.runtime.nav import NavState, attitude_only
 from companion.wire_units import deg_from_degE7, m_from_mm, mps_from_cmps, rad_from_cdeg
 
@@ -39,11 +51,31 @@ __all__ = ["EkfSource"]
 
 log = logging.getLogger(__name__)
 
+MAV_SEVERITY_CRITICAL = 2
+MAV_SEVERITY_WARNING = 4
+MAV_SEVERITY_INFO = 6
+
 
 class EkfSource:
-    def __init__(self, params: EstimationParams, wheel_radius_m: float) -> None:
+    """`mav` (the autopilot link's pymavlink `MAVLink` object) carries the STATUSTEXT and
+    NAMED_VALUE_FLOAT; without it they are only logged. `resume_on_recovery` is the
+    companion's `failsafe.resume_on_recovery`, read each tick."""
+
+    def __init__(
+        self,
+        params: EstimationParams,
+        wheel_radius_m: float,
+        mav: Any | None = None,
+        resume_on_recovery: Callable[[], bool] = lambda: False,
+    ) -> None:
         self._params = params
         self._radius_m = wheel_radius_m
+        self._announcer = Announcer(mav) if mav is not None else None
+        self._signals = SignalSender(mav, params.health.signal_rate_hz) if mav else None
+        self._resume = resume_on_recovery
+        self.hold = PositionHold()
+        self.started = False  # the uncertainty has fallen below the start bound once
+        self._gps_state: GpsState | None = None
         self._estimator: Estimator | None = None
         self._reference: GeoPoint | None = None
         self._imu: list[ImuInput] = []
@@ -129,6 +161,7 @@ class EkfSource:
         self._imu, self._attitude, self._gps = [], [], []
         status = run_tick(self._estimator, inputs)
         self.last_status = status
+        self._tell(t_s, status, telemetry)
         att = telemetry.attitude
         if not status.aligned:
             # Roll and pitch (the suspension's) come from the autopilot's ATTITUDE anyway.
@@ -137,7 +170,7 @@ class EkfSource:
             )
         return NavState(
             t_s=t_s,
-            valid=bool(status.position_ok),
+            valid=self.started and not self.hold.stopped,
             north_m=status.north_m,
             east_m=status.east_m,
             yaw_rad=status.yaw_rad,
@@ -149,3 +182,40 @@ class EkfSource:
             roll_rate_radps=att.omega_frd_radps[0] if att else 0.0,
             pitch_rate_radps=att.omega_frd_radps[1] if att else 0.0,
         )
+
+    def _tell(self, t_s: float, status: EstimatorStatus, telemetry: Telemetry) -> None:
+        """Start gate, navigation failsafe and GPS state: decided, logged, told to the GCS."""
+        if not status.aligned:
+            return
+        if self._signals is not None:
+            self._signals.maybe_send(t_s, status.named_values(), {})
+        if not self.started and status.ready_to_start:
+            self.started = True
+            self._say(
+                MAV_SEVERITY_INFO,
+                f"EKF: position ready, sigma {status.horizontal_sigma_m:.2f} m",
+            )
+        if status.gps_state is not self._gps_state:
+            if self._gps_state is not None:
+                inn = {i.source: i for i in status.innovations}.get("gps_pos")
+                ratio = f", test ratio {inn.test_ratio:.1f}" if inn is not None else ""
+                severity = (
+                    MAV_SEVERITY_INFO if status.gps_state is GpsState.OK else MAV_SEVERITY_WARNING
+                )
+                self._say(severity, f"EKF: GPS {status.gps_state.value}{ratio}")
+            self._gps_state = status.gps_state
+        if not self.started:
+            return  # the start gate holds the rover: the failsafe has nothing to add yet
+        armed = bool(telemetry.status and telemetry.status.armed)
+        mode = telemetry.status.mode.mode if telemetry.status else Mode.OTHER
+        self.hold, said = position_hold_step(
+            self.hold, status.position_ok, status.reason, armed, mode, self._resume()
+        )
+        if said is not None:
+            self._say(MAV_SEVERITY_CRITICAL if self.hold.holding else MAV_SEVERITY_WARNING, said)
+
+    def _say(self, severity: int, text: str) -> None:
+        if self._announcer is not None:
+            self._announcer.say(severity, text)  # logs it too
+        else:
+            log.log(logging.WARNING if severity <= MAV_SEVERITY_WARNING else logging.INFO, text)

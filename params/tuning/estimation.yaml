@@ -4,10 +4,14 @@
 # follows EK3_GLITCH_RAD (25 m) and EKF3's no-airspeed retry time (7 s). The GPS drift
 # (bias_sigma_m, bias_time_constant_s) describes the receiver and should match it; the delay
 # is the receiver's fix age on arrival (EK3_GPS_DELAY 220 ms; u-blox M8 at 5 Hz about 0.2 s).
+# The sideways slide is small driving straight and grows with the yaw rate (measured on the
+# PyBullet chassis: 1.5 cm over 20 s straight). The autopilot's yaw is fused with its slow error
+# as a state (heading.noise_deg, bias_time_constant_s), every heading.interval_s.
 process:
   gyro_noise: 0.002  # [1e-06, 1] rad/s/sqrt(Hz); yaw-rate noise: gyro noise plus tilt and vibration
   accel_noise: 0.05  # [1e-05, 10] m/s^2/sqrt(Hz); forward acceleration noise, unmodelled terms included
-  lateral_speed_noise: 0.03  # [0, 5] m/s/sqrt(Hz); sideways sliding of the skid-steer chassis, as noise
+  lateral_speed_noise: 0.005  # [0, 5] m/s/sqrt(Hz); sideways sliding of the chassis driving straight
+  lateral_turn_noise: 0.05  # [0, 5] m/s/sqrt(Hz) per rad/s; extra sideways sliding per unit of yaw rate
   gyro_bias_walk: 0.0001  # [0, 0.1] rad/s/sqrt(s); yaw-rate bias random walk
   accel_bias_walk: 0.001  # [0, 1] m/s^2/sqrt(s); forward accelerometer bias random walk
   odometry_scale_walk: 0.001  # [0, 1] 1/sqrt(s); random walk of the odometry scale error (soil changes)
@@ -29,16 +33,22 @@ gps:
 odometry:
   speed_noise_mps: 0.02  # [0.001, 5] m/s; forward-speed noise of the wheel encoders at no slip
   slip_noise_gain: 1.0  # [0, 100]; extra noise per unit of |slip ratio| × wheel speed
+  turn_noise_gain: 0.2  # [0, 100]; extra noise per m/s of half the left-right speed difference (skid)
   gate_sigma: 5.0  # [1, 100] sigma; odometry innovation gate
   stationary_speed_mps: 0.005  # [0, 0.5] m/s; both sides slower than this: standing still, gyro bias fused
   stationary_rate_noise: 0.002  # [1e-05, 1] rad/s; yaw-rate noise when standing still (vibration, wind)
 heading:
-  use: init  # one of init, fuse, off; autopilot yaw: initial heading only, fused continuously, or unused
-  noise_deg: 5.0  # [0.1, 90] deg; autopilot yaw error, 1σ (compass)
+  use: fuse  # one of init, fuse, off; autopilot yaw: initial heading only, fused continuously, or unused
+  noise_deg: 3.0  # [0.1, 90] deg; slowly varying autopilot yaw error, 1σ (compass, its EKF)
+  bias_time_constant_s: 300.0  # [1, 10000] s; its correlation time (a Gauss-Markov state of the filter)
+  white_noise_deg: 0.5  # [0.01, 30] deg; fast autopilot yaw noise, 1σ, at the fusion interval
+  interval_s: 0.2  # [0, 60] s; fuse it at most this often (its fast noise is white at this rate)
   gate_sigma: 5.0  # [1, 100] sigma; heading innovation gate
 health:
   max_horizontal_sigma_m: 2.5  # [0.1, 100] m; above this 1σ position uncertainty the rover holds
-  start_horizontal_sigma_m: 0.2  # [0.01, 100] m; a mission starts only below this 1σ uncertainty (pre-arm check)
+  resume_horizontal_sigma_m: 1.5  # [0.05, 100] m; after that, fit to drive again only below this (hysteresis)
+  start_horizontal_sigma_m: 0.3  # [0.01, 100] m; the rover first drives only below this 1σ uncertainty
+  signal_rate_hz: 1.0  # [0, 10] Hz; state, σ and innovation test ratios as NAMED_VALUE_FLOAT (0: off)
   init_speed_sigma_mps: 0.1  # [0.001, 10] m/s; initial speed uncertainty
   init_gyro_bias_sigma_degps: 0.5  # [0, 20] deg/s; initial gyro bias uncertainty
   init_accel_bias_sigma_mps2: 0.2  # [0, 5] m/s^2; initial accelerometer bias uncertainty
