@@ -208,10 +208,11 @@ class Bridge:
         fds += self.bus.fds()
         drone_fd = self.drone.fileno() if self.drone is not None else None
         fds += [drone_fd] if drone_fd is not None else []
-        if timeout_s > 0.0:
-            select.select(fds, [], [], timeout_s)
+        # Only what select found readable is read: each needless read of an idle pty or
+        # socket is a system call, and serve runs several times a tick.
+        readable, _, _ = select.select(fds, [], [], max(timeout_s, 0.0))
         self._receive_mavlink()
-        self.bus.serve(self.t_s)
+        self.bus.serve(self.t_s, set(readable))
 
     def _receive_mavlink(self) -> None:
         for link in (self.gcs, self.companion):

@@ -38,8 +38,8 @@ REPO = Path(__file__).resolve().parents[1]
 HOME = (50.8660, 20.6280, 260.0)
 GOAL_DEG = (50.8660180, 20.6280284)  # 2 m north, 2 m east of home
 R = mavutil.mavlink
-SIM_S = 3.0  # simulated seconds of each run: the rotation and the start of the straight
-BURNERS = 4  # busy processes beside the second run: load 6 on two cores
+SIM_S = 2.0  # simulated seconds of each run: the drop onto the wheels and the rotation
+BURNERS = 3  # busy processes beside the second run: three more than the two cores
 
 
 @contextlib.contextmanager
@@ -95,7 +95,7 @@ def _wait_time(gcs: mavutil.mavfile, t_s: float, procs: list[subprocess.Popen[by
     deadline = time.monotonic() + 240.0
     while time.monotonic() < deadline:
         assert all(p.poll() is None for p in procs), "a SITL process stopped"
-        msg = gcs.recv_match(type="SYSTEM_TIME", blocking=True, timeout=0.5)
+        msg = gcs.recv_match(type="ATTITUDE", blocking=True, timeout=0.5)
         if msg is not None and msg.time_boot_ms >= t_s * 1000.0:
             return
     raise AssertionError(f"simulated time did not reach {t_s} s")

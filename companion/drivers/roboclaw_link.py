@@ -199,8 +199,10 @@ class PacketSerialPort:
     def _send(self, frame: bytes, address: int, command: int) -> None:
         try:
             self._serial.reset_input_buffer()
+            # No flush (tcdrain) after it: write() returns once the kernel holds the whole
+            # frame (write_timeout bounds it), and waiting for the line to drain too only
+            # delays the start of the reply's wait, thirteen times a tick.
             self._serial.write(frame)
-            self._serial.flush()
         except _PORT_ERRORS as exc:
             raise RoboClawPortError(self.device, address, command, f"write failed: {exc}") from exc
 

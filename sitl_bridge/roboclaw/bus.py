@@ -24,7 +24,7 @@ import json
 import logging
 import os
 import tty
-from collections.abc import Mapping
+from collections.abc import Collection, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -137,9 +137,14 @@ class RoboClawBus:
     def fds(self) -> list[int]:
         return [p.master_fd for p in self._ptys.values()]
 
-    def serve(self, t_s: float) -> None:
-        """Answer every complete packet waiting, then advance the units to `t_s`."""
+    def serve(self, t_s: float, readable: Collection[int] | None = None) -> None:
+        """Answer every complete packet waiting, then advance the units to `t_s`.
+
+        `readable`: the pty descriptors a select found readable, when the caller has just
+        selected on `fds()`; only those are read (the others have nothing to say)."""
         for name, p in self._ptys.items():
+            if readable is not None and p.master_fd not in readable:
+                continue
             data = self._drain(p)
             if not data:
                 continue
