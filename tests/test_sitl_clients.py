@@ -201,7 +201,11 @@ def test_pymavlink_sees_the_mission_results_for_bad_uploads(bridge: RunningBridg
         _upload_start(conn, 3)
         assert wait(conn, "MISSION_REQUEST_INT").seq == 0
         _item(conn, 1)  # out of order
-        assert wait(conn, "MISSION_ACK").type == R.MAV_MISSION_INVALID_SEQUENCE
+        if bridge.flavour == "px4":
+            # PX4 ignores an unexpected item and asks again for the one it wants.
+            assert wait(conn, "MISSION_REQUEST_INT").seq == 0
+        else:
+            assert wait(conn, "MISSION_ACK").type == R.MAV_MISSION_INVALID_SEQUENCE
         _item(conn, 0)
         assert wait(conn, "MISSION_REQUEST_INT").seq == 1
         _item(conn, 1, command=31010)  # not a command a rover mission stores

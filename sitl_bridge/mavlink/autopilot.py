@@ -93,7 +93,7 @@ class Autopilot:
             FENCE: m.fence_capacity,
             RALLY: m.rally_capacity,
         }
-        self.missions = MissionServer(capacity, timing, link_clock)
+        self.missions = MissionServer(capacity, timing, link_clock, flavour)
         self.params = ParamServer(flavour)
         self.armed = False
         self.mode: Mode = mode_for_role(flavour, Role.HOLD)
