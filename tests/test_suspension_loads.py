@@ -239,3 +239,27 @@ def test_accelerometer_braking_moves_load_forward() -> None:
     wheelbase = p_front[0] - p_rear[0]
     # Load transfer m·a·h / L, shared by the two front wheels.
     assert gain == pytest.approx(VEHICLE.total_mass_kg * 2.0 * h / wheelbase / 2, rel=1e-6)
+
+
+def test_a_wheel_torque_past_the_grip_tells_no_more_than_the_grip() -> None:
+    # A pivot's start asks the diagonal traction favours several times what its loads can
+    # transmit: the wheel spins up, the contact pushes with about μ N. The estimate must not
+    # read the excess as load (traction would then load those wheels more, and so on).
+    legs = nominal_legs(VEHICLE)
+    params = defaults(LoadParams)
+    static = geometric_loads(VEHICLE, legs, Euler(0.0, 0.0, 0.0))
+    grip_nm = {
+        w: params.friction_coefficient * static.normal_load_n[w] * VEHICLE.wheel.radius_m
+        for w in Wheel
+    }
+
+    def loads(scale: float) -> np.ndarray:
+        torque = {w: scale * grip_nm[w] * (1.0 if w.is_left else -1.0) for w in Wheel}
+        inputs = LoadInputs(legs=legs, attitude=Euler(0.0, 0.0, 0.0), wheel_torque_nm=torque)
+        est = estimate_loads(VEHICLE, params, inputs)
+        return np.array([est.normal_load_n[w] for w in Wheel])
+
+    at_grip, far_past = loads(1.0), loads(4.0)
+    np.testing.assert_allclose(far_past, at_grip, atol=1e-9)
+    # Within the grip the torque is a measurement: half of it is not the same as all of it.
+    assert np.max(np.abs(loads(0.5) - at_grip)) > 0.0

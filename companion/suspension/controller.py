@@ -183,11 +183,9 @@ def step(
 
     # Weight feed-forward: each hip's statics at the current pose for its share of the load
     # (SPEC §5, hip row of Jᵀf = τ + w_s): τ = −(J_α·n) N − (J_α·t) F − w_s.
-    if params.height.weight_feedforward:
-        static = geometric_loads(vehicle, legs, inputs.attitude)
-        base = np.array([static.normal_load_n[w] for w in Wheel])
-    else:
-        base = np.zeros(4)
+    static = geometric_loads(vehicle, legs, inputs.attitude)
+    static_n = np.array([static.normal_load_n[w] for w in Wheel])
+    base = static_n if params.height.weight_feedforward else np.zeros(4)
     feedforward = np.zeros(4)
     ff_drive = params.mixing.traction_feedforward
     for i, w in enumerate(Wheel):
@@ -195,7 +193,13 @@ def step(
         hip_g, _ = gravity_torques_nm(vehicle, jacs[w], -s)
         drive_n = 0.0
         if ff_drive and inputs.wheel_torque_nm is not None:
+            # What the contact can push back with (companion.suspension.loads): beyond it the
+            # wheel spins up and the leg feels no more than μ N. N from the geometry alone:
+            # from the estimate, whose hip rows see this feed-forward, the two would feed
+            # each other on the wheels traction control loads most.
+            grip_n = params.loads.friction_coefficient * max(0.0, float(static_n[i]))
             drive_n = inputs.wheel_torque_nm[w] / vehicle.wheel.radius_m
+            drive_n = max(-grip_n, min(grip_n, drive_n))
         feedforward[i] = -float(j_alpha @ n) * base[i] - float(j_alpha @ t) * drive_n - hip_g
         if ff_drive and inputs.wheel_spin_radps is not None:
             # The compaction resistance through the axle (companion.suspension.loads).

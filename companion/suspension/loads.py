@@ -118,6 +118,24 @@ def estimate_loads(vehicle: VehicleParams, params: LoadParams, inputs: LoadInput
         a_mat[0:3, 3 * i : 3 * i + 3] = np.eye(3)
         a_mat[3:6, 3 * i : 3 * i + 3] = _skew(contacts[w] - com)
     b_vec = np.concatenate([mass * s, np.zeros(3)])
+    kkt_a = np.block([[np.zeros((12, 12)), a_mat.T], [a_mat, np.zeros((6, 6))]])
+
+    def solve(hessian: np.ndarray, gradient: np.ndarray) -> np.ndarray:
+        kkt = kkt_a.copy()
+        kkt[:12, :12] = hessian
+        return np.linalg.solve(kkt, np.concatenate([gradient, b_vec]))[:12].reshape(4, 3)
+
+    # The closure alone (equal compliance) bounds what a wheel torque can say: a wheel driven
+    # past μ N r spins up and pushes with about its grip (and its motor, at full duty, no
+    # longer gives the torque asked), so the row takes τ within ±μ N r. Unbounded, it would
+    # tell traction control that the wheel it loads most is the heaviest, and the two would
+    # feed each other; left out, the knee the drive force bends would read as load. A pivot's
+    # start asks several times the grip.
+    closure = solve(np.eye(12), np.zeros(12))
+    drive_limit_nm = {
+        w: params.friction_coefficient * max(0.0, float(closure[i] @ n)) * vehicle.wheel.radius_m
+        for i, w in enumerate(Wheel)
+    }
 
     # Soft rows (Jᵀf = τ + w_s), each divided by its standard deviation.
     rows: list[np.ndarray] = []
@@ -157,7 +175,9 @@ def estimate_loads(vehicle: VehicleParams, params: LoadParams, inputs: LoadInput
             add(hip_row, -inputs.hip_torque_nm[w] - hip_g, params.hip_sigma_nm)
         if params.use_wheel_torques and inputs.wheel_torque_nm is not None:
             # Wheel spin balance: drive torque = r × shear, the shear f·t − R.
-            add((t - resist) * radius, inputs.wheel_torque_nm[w], params.wheel_sigma_nm)
+            limit = drive_limit_nm[w]
+            tau = max(-limit, min(limit, inputs.wheel_torque_nm[w]))
+            add((t - resist) * radius, tau, params.wheel_sigma_nm)
 
     hessian = np.eye(12) / params.prior_sigma_n**2
     gradient = np.zeros(12)
@@ -166,9 +186,7 @@ def estimate_loads(vehicle: VehicleParams, params: LoadParams, inputs: LoadInput
         z_vec = np.array(values)
         hessian = hessian + m_mat.T @ m_mat
         gradient = m_mat.T @ z_vec
-    kkt = np.block([[hessian, a_mat.T], [a_mat, np.zeros((6, 6))]])
-    solution = np.linalg.solve(kkt, np.concatenate([gradient, b_vec]))
-    forces = solution[:12].reshape(4, 3)
+    forces = solve(hessian, gradient)
 
     normal = {w: float(forces[i] @ n) for i, w in enumerate(Wheel)}
     longitudinal = {w: float(forces[i] @ t) for i, w in enumerate(Wheel)}

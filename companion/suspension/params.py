@@ -114,6 +114,9 @@ class LoadParams:
     end_stop_margin_rad: float = number(
         3.0, "deg", 0.0, 30.0, "knee readings this close to a stop are not used"
     )
+    friction_coefficient: float = number(
+        0.6, "", 0.05, 2.0, "a wheel torque tells the contact force only up to mu N r"
+    )
     rolling_resistance: float = number(
         0.06, "", 0.0, 1.0, "soil compaction resistance over normal load, through the axle"
     )

@@ -13,7 +13,8 @@
 # Loads: the hip torque last commanded is a weak measurement (sigma 30 N m, of the order of
 # the holding torque): a 300:1 gearbox's friction, and the motor's back-EMF against the hip's
 # motion, part it from the torque at the joint; the knee springs and the wheel torques carry
-# the estimate. rolling_resistance is the soil's compaction resistance over the normal load,
+# the estimate, a wheel torque only up to what its load can transmit (friction_coefficient, the
+# soil figure of params/tuning/traction.yaml): past it the wheel spins up. rolling_resistance is the soil's compaction resistance over the normal load,
 # as params/sim/planar.yaml; it acts through the axle, so the wheel torque balances only
 # the shear (companion/suspension/loads.py).
 # When the hip range runs out, pitch is kept first, then roll, then height
@@ -60,5 +61,6 @@ loads:
   wheel_sigma_nm: 0.5  # [0.01, 100] N m; wheel torque uncertainty
   prior_sigma_n: 60.0  # [1, 10000] N; spread of contact forces about the equal-compliance share
   end_stop_margin_deg: 3.0  # [0, 30] deg; knee readings this close to a stop are not used
+  friction_coefficient: 0.6  # [0.05, 2]; a wheel torque tells the contact force only up to mu N r
   rolling_resistance: 0.06  # [0, 1]; soil compaction resistance over normal load, through the axle
   resistance_sharpness_s_per_m: 50.0  # [0.1, 10000] s/m; k of the resistance's smoothed sign (2/pi) atan(k r omega)
