@@ -5,8 +5,9 @@ RoboClaws on ptys), the companion (`--lockstep`, RoboClaw backend, truth state s
 test as the ground station. The ground station uploads a mission, arms and switches to AUTO while
 the bridge holds simulated time at its first tick (`--lockstep-start hold`), before the companion
 starts: so nothing that happens in wall time reaches the run. The same seeded run is made twice,
-the second with CPU burners beside it; the companion's run logs (every tick: navigation state,
-mission progress, every duty, every internal signal, at 9 significant digits) must be identical.
+the second with CPU burners beside it on one core; the companion's run logs (every tick:
+navigation state, mission progress, every duty, every internal signal, at 9 significant digits)
+must be identical.
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ import signal
 import subprocess
 import sys
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 os.environ.setdefault("MAVLINK20", "1")
@@ -39,13 +40,25 @@ HOME = (50.8660, 20.6280, 260.0)
 GOAL_DEG = (50.8660180, 20.6280284)  # 2 m north, 2 m east of home
 R = mavutil.mavlink
 SIM_S = 2.0  # simulated seconds of each run: the drop onto the wheels and the rotation
-BURNERS = 3  # busy processes beside the second run: three more than the two cores
+BURNERS = 2  # busy processes beside the second run, all on one core with the SITL processes
+LOADED_CPU = 0  # the core the loaded run shares with its burners
+
+
+def _on_cpu(cpu: int | None) -> Callable[[], None] | None:
+    """A preexec_fn pinning the child to one core (None: where the scheduler likes)."""
+    if cpu is None:
+        return None
+    return lambda: os.sched_setaffinity(0, {cpu})
 
 
 @contextlib.contextmanager
-def _burners(n: int) -> Iterator[list[subprocess.Popen[bytes]]]:
+def _burners(n: int, cpu: int) -> Iterator[list[subprocess.Popen[bytes]]]:
     procs = [
-        subprocess.Popen([sys.executable, "-c", "while True: pass"], stdin=subprocess.DEVNULL)
+        subprocess.Popen(
+            [sys.executable, "-c", "while True: pass"],
+            stdin=subprocess.DEVNULL,
+            preexec_fn=_on_cpu(cpu),
+        )
         for _ in range(n)
     ]
     try:
@@ -128,8 +141,9 @@ def _prepare_vehicle(gcs: mavutil.mavfile) -> None:
     _wait(gcs, "COMMAND_ACK", 10.0, command=R.MAV_CMD_DO_SET_MODE, result=0)
 
 
-def _run(tmp: Path, seed: int) -> list[str]:
-    """One run: the companion's run log, its header and a row per tick."""
+def _run(tmp: Path, seed: int, cpu: int | None = None) -> list[str]:
+    """One run (its processes on core `cpu` if given): the companion's run log, its header
+    and a row per tick."""
     params = _params(tmp / "params")
     env = {**os.environ, "ANACLETO_PARAMS": str(params)}
     gcs_port, companion_port = free_udp_port(), free_udp_port()
@@ -147,6 +161,7 @@ def _run(tmp: Path, seed: int) -> list[str]:
                  "--ports-file", str(ports), "--params-dir", str(params),
                  "--home", ",".join(map(str, HOME))],
                 cwd=REPO, stdout=out, stderr=subprocess.STDOUT, env=env,
+                preexec_fn=_on_cpu(cpu),
             ))  # fmt: skip
         _prepare_vehicle(gcs)
         with companion_log.open("wb") as out:
@@ -157,6 +172,7 @@ def _run(tmp: Path, seed: int) -> list[str]:
                  "--log-dir", str(tmp / "logs"), "--state-dir", str(tmp / "state"),
                  "--state-source", "truth"],
                 cwd=REPO, stdout=out, stderr=subprocess.STDOUT, env=env,
+                preexec_fn=_on_cpu(cpu),
             ))  # fmt: skip
         # The bridge at t_k has had the companion's answer to tick k-1: once it is past SIM_S,
         # every tick compared has run. The companion stops first, its motors stopped on the
@@ -174,8 +190,10 @@ def _run(tmp: Path, seed: int) -> list[str]:
 
 def test_a_seeded_run_is_the_same_on_a_loaded_host(tmp_path: Path) -> None:
     quiet = _run(tmp_path / "quiet", seed=7)
-    with _burners(BURNERS):
-        loaded = _run(tmp_path / "loaded", seed=7)
+    # The loaded run: bridge, companion and burners share one core, so each process waits
+    # for the others at every turn of the lockstep and of every serial exchange.
+    with _burners(BURNERS, LOADED_CPU):
+        loaded = _run(tmp_path / "loaded", seed=7, cpu=LOADED_CPU)
     header = quiet[0].split(",")
     assert header == loaded[0].split(",")
     ticks = round(SIM_S * 50)
