@@ -144,7 +144,11 @@ class HealthParams:
         0.2, "m/s^2", 0.0, 5.0, "initial accelerometer bias uncertainty"
     )
     init_odometry_scale_sigma: float = number(
-        0.05, "", 0.0, 1.0, "initial uncertainty of the slip-corrected odometry scale"
+        0.15,
+        "",
+        0.0,
+        1.0,
+        "initial uncertainty of the slip-corrected odometry scale (wheels may read 10-15 % fast)",
     )
 
 

@@ -52,4 +52,4 @@ health:
   init_speed_sigma_mps: 0.1  # [0.001, 10] m/s; initial speed uncertainty
   init_gyro_bias_sigma_degps: 0.5  # [0, 20] deg/s; initial gyro bias uncertainty
   init_accel_bias_sigma_mps2: 0.2  # [0, 5] m/s^2; initial accelerometer bias uncertainty
-  init_odometry_scale_sigma: 0.05  # [0, 1]; initial uncertainty of the slip-corrected odometry scale
+  init_odometry_scale_sigma: 0.15  # [0, 1]; initial uncertainty of the slip-corrected odometry scale (wheels may read 10-15 % fast)

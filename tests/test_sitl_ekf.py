@@ -1,0 +1,54 @@
+"""The thesis scenario end to end on the companion's own filter (issue 8 acceptance).
+
+`tools/sitl_mission.py`'s public `run`, as a user runs it: PyBullet, the simulator's realistic
+sensors (u-blox-class GPS: 1.5 m white noise per axis, fixes 0.2 s old at 5 Hz; ICM-20602-class
+IMU), `--state-source ekf`, one seeded scenario per seed. The rover's *true* position at the end
+is judged against the goal.
+
+The companion asks the autopilot for GPS_RAW_INT at the link's status rate (2 Hz by default),
+which throws away three fixes in five: the run sets it to the receiver's 5 Hz.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import pytest
+from test_sitl_support import REPO
+
+sys.path.insert(0, str(REPO / "tools"))
+import sitl_mission
+
+THESIS = REPO / "missions" / "thesis_goal.plan"
+SEEDS = (1, 2, 3)
+GPS_EVERY_FIX = "tuning/companion.yaml:link.status_rate_hz=5"
+GOAL_TOLERANCE_M = 0.30  # issue 8
+
+
+@pytest.mark.sim
+@pytest.mark.timeout(300)
+@pytest.mark.parametrize("seed", SEEDS)
+def test_thesis_scenario_on_the_companion_filter_ends_within_30_cm(
+    tmp_path: Path, seed: int
+) -> None:
+    opts = sitl_mission.RunOptions(
+        mission=THESIS,
+        physics="pybullet",
+        sensors="realistic",
+        state_source="ekf",
+        seed=seed,
+        start_yaw_deg=180.0,  # the thesis scenario starts facing south
+        run_dir=tmp_path / "run",
+        progress=False,
+        overrides=(GPS_EVERY_FIX,),
+    )
+    result = sitl_mission.run(opts)
+    report = result.report
+    assert report["completed"] is True, report
+    assert report["final_error_m"] <= GOAL_TOLERANCE_M, report
+    # Guidance settled on the final point (no fallback on the final-stop timeout).
+    assert not any("not settled" in text for text in result.texts), result.texts
+    log = (result.run_dir / "companion.log").read_text()
+    assert "EKF: position ready" in log  # it set off on an averaged position
+    assert "holding, horizontal uncertainty" not in log
