@@ -22,3 +22,7 @@ log-dir: /var/log/anacleto
 state-dir: /var/lib/anacleto
 
 log-level: info
+
+# Rover–drone cooperation (companion/coop/README.md): the drone's telemetry radio or its
+# autopilot's companion port. Leave commented out on a rover without a drone.
+# drone-url: /dev/ttyUSB0:57600

@@ -48,7 +48,9 @@ METHOD: dict[str, str] = {
     "mission_upload": "The bridge (planar, real-time clock) on free loopback ports; MAVSDK "
     "MissionRaw uploads 500 waypoints and downloads them back (verified item by item); the "
     "baseline is a bare pymavlink client doing the same exchange against a fresh bridge.",
-    "rendezvous": "Meeting times and separation of the rover–drone scenario (issue 10).",
+    "rendezvous": "`tools/bench_rendezvous.py`: bridge with a simulated ArduCopter, companion "
+    "with `--drone-url`; a pymavlink GCS hovers the drone 40 m away (20 m with `--quick`) and "
+    "commands each meeting by MAV_CMD_USER_1; times are the companion's, in simulated seconds.",
     "reliability": "The summary the reliability suite prints (issue 11).",
 }
 

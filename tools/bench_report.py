@@ -300,6 +300,10 @@ ROWS: tuple[Row, ...] = (
         "rendezvous at the midpoint: time",
         "{:.1f} s",
         "within 20 % of geometry (issue 10)",
+        lambda v, r: (
+            (p := _num(r, "rendezvous", "midpoint_predicted_s")) is not None
+            and abs(v - p) <= 0.2 * p
+        ),
     ),
     Row(
         "rendezvous",
