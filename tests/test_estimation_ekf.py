@@ -315,7 +315,9 @@ def test_odometry_noise_grows_with_slip() -> None:
         est = Estimator(defaults(EstimationParams), HOME)
         rover = Rover(est, speed_mps=0.5)
         rover.slip = slip
-        rover.run(10.0)
+        # 20 s: with the odometry scale's wide prior (wheels may read 15 % fast), telling the
+        # scale from the speed takes GPS velocity a while.
+        rover.run(20.0)
         sigmas[slip] = est.status().speed_sigma_mps
         # The slip-corrected wheel speed is the ground speed either way.
         assert est.status().speed_mps == pytest.approx(0.5, abs=0.01)
