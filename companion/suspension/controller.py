@@ -52,7 +52,7 @@ from companion.suspension.loads import (
     LoadInputs,
     estimate_loads,
     geometric_loads,
-    smooth_sign,
+    travel_sign,
 )
 from companion.suspension.loops import PidGains, PidState, pid_step
 from companion.suspension.mixing import allocate, leg_effectiveness
@@ -201,14 +201,16 @@ def step(
             drive_n = inputs.wheel_torque_nm[w] / vehicle.wheel.radius_m
             drive_n = max(-grip_n, min(grip_n, drive_n))
         feedforward[i] = -float(j_alpha @ n) * base[i] - float(j_alpha @ t) * drive_n - hip_g
-        if ff_drive and inputs.wheel_spin_radps is not None:
+        if ff_drive and inputs.wheel_torque_nm is not None:
             # The compaction resistance through the axle (companion.suspension.loads).
-            rim_mps = vehicle.wheel.radius_m * inputs.wheel_spin_radps[w]
-            resist_n = (
-                -params.loads.rolling_resistance
-                * base[i]
-                * smooth_sign(params.loads.resistance_sharpness_s_per_m, rim_mps)
+            g = travel_sign(
+                params.loads,
+                vehicle.wheel.radius_m,
+                None if inputs.wheel_spin_radps is None else inputs.wheel_spin_radps[w],
+                inputs.wheel_torque_nm[w],
+                float(static_n[i]),
             )
+            resist_n = -params.loads.rolling_resistance * float(static_n[i]) * g
             feedforward[i] -= float(jacs[w].d_dalpha(jacs[w].centre_m) @ t) * resist_n
 
     sp = inputs.setpoint

@@ -52,7 +52,7 @@ from companion.suspension.kinematics import (
 )
 from companion.suspension.params import LoadParams
 
-__all__ = ["LoadEstimate", "LoadInputs", "estimate_loads", "geometric_loads"]
+__all__ = ["LoadEstimate", "LoadInputs", "estimate_loads", "geometric_loads", "travel_sign"]
 
 Vec3 = tuple[float, float, float]
 
@@ -97,6 +97,25 @@ def _tangent(normal_frd: np.ndarray) -> np.ndarray:
     """Forward direction along the ground in a wheel's plane (t = n × σ in FRD)."""
     t = np.cross(normal_frd, _Y_AXIS)
     return t / np.linalg.norm(t)
+
+
+def travel_sign(
+    params: LoadParams,
+    radius_m: float,
+    spin_radps: float | None,
+    torque_nm: float | None,
+    normal_load_n: float,
+) -> float:
+    """The smoothed sign of a wheel's travel, which the compaction resistance opposes: from
+    its encoder when there is one; else from its torque against the resistance's own, ρ N r
+    (on a cruise the drive torque balances it, on a pivot each side's torque exceeds it in
+    the direction the side travels); 0 with neither."""
+    if spin_radps is not None:
+        return smooth_sign(params.resistance_sharpness_s_per_m, radius_m * spin_radps)
+    resistance_nm = params.rolling_resistance * normal_load_n * radius_m
+    if torque_nm is None or resistance_nm <= 0.0:
+        return 0.0
+    return max(-1.0, min(1.0, torque_nm / resistance_nm))
 
 
 def estimate_loads(vehicle: VehicleParams, params: LoadParams, inputs: LoadInputs) -> LoadEstimate:
@@ -151,11 +170,14 @@ def estimate_loads(vehicle: VehicleParams, params: LoadParams, inputs: LoadInput
         # Compaction resistance R t = −ρ g (n·f) t, g the smoothed sign of the wheel's travel,
         # acting at the centre c: a joint row J(p)·f gains (J(c) − J(p))·t · R, and the spin
         # balance sees the shear f·t − R (module docstring).
-        resist = np.zeros(3)
-        if inputs.wheel_spin_radps is not None and params.rolling_resistance > 0.0:
-            rim_mps = radius * inputs.wheel_spin_radps[w]
-            g = smooth_sign(params.resistance_sharpness_s_per_m, rim_mps)
-            resist = -params.rolling_resistance * g * n  # R = resist · f
+        g = travel_sign(
+            params,
+            radius,
+            None if inputs.wheel_spin_radps is None else inputs.wheel_spin_radps[w],
+            None if inputs.wheel_torque_nm is None else inputs.wheel_torque_nm[w],
+            max(0.0, float(closure[i] @ n)),
+        )
+        resist = -params.rolling_resistance * g * n  # R = resist · f
         knee_row = jac.d_dbeta(p) + float((jac.d_dbeta(jac.centre_m) - jac.d_dbeta(p)) @ t) * resist
         hip_row = (
             jac.d_dalpha(p) + float((jac.d_dalpha(jac.centre_m) - jac.d_dalpha(p)) @ t) * resist
