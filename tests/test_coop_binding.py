@@ -19,12 +19,19 @@ from companion.clock import ManualClock
 from companion.coop.core import Behaviour
 from companion.coop.link import VehicleLink
 from companion.coop.params import CoopParams
-from companion.coop.service import MAV_CMD_COOP, MAV_RESULT_ACCEPTED, CoopCommand
+from companion.coop.service import (
+    MAV_CMD_COOP,
+    MAV_CMD_DO_FOLLOW,
+    MAV_RESULT_ACCEPTED,
+    CoopCommand,
+)
 from companion.frames import geodetic_from_ned
 from companion.link.autopilot import AutopilotLink
 from companion.link.modes import Mode
 from companion.mission.fence import Fence
+from companion.mission.goal import GoalKind
 from companion.params import defaults
+from companion.runtime.app import Runtime
 from companion.runtime.behaviour import GuidedTarget
 from companion.runtime.coop_binding import RuntimeCoop
 from companion.runtime.nav import NavState
@@ -147,6 +154,26 @@ def test_a_meeting_drives_the_companions_own_target_and_a_stop_holds(rig: Rig) -
     time.sleep(0.05)
     assert rig.modes_asked()[-1] == 4.0  # HOLD
     assert rig.said[-1] == "coop: meet_min_time stopped: by command; rover holds"
+
+
+def test_following_drives_through_an_aim_point_at_the_follow_speed_into_the_runtimes_goal(
+    rig: Rig,
+) -> None:
+    rig.tick(1.0, Mode.GUIDED, None)
+    service = rig.coop.service
+    assert service is not None
+    assert service.command(MAV_CMD_DO_FOLLOW, 2.0) == MAV_RESULT_ACCEPTED
+    target = rig.tick(1.2, Mode.GUIDED, None)  # the drone 40 m north, hovering
+    f = rig.coop.params.follow
+    assert target is not None and not target.stop_at_target
+    assert (target.north_m, target.east_m) == pytest.approx((f.aim_distance_m, 0.0), abs=0.01)
+    assert target.speed_mps == rig.coop.params.vehicles.rover_speed_mps
+    # The runtime drives it as a DRIVE goal at that speed, not stopping there even when near.
+    nav = NavState(1.2, True, target.north_m - 0.1, 0.0)
+    goal = Runtime._drive_to((target.north_m, target.east_m), nav, 0.3, 0.5, False)
+    assert goal.kind is GoalKind.DRIVE and goal.speed_mps == 0.3 and not goal.stop_at_target
+    goal = Runtime._drive_to((target.north_m, target.east_m), nav, 0.3, 0.5)
+    assert goal.kind is GoalKind.HOLD  # a point to stop at, within the acceptance radius
 
 
 def test_a_gcs_target_to_the_companion_takes_over_from_a_behaviour(rig: Rig) -> None:

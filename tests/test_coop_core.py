@@ -32,9 +32,9 @@ def test_params_file_matches_the_schema_defaults() -> None:
     assert load_named("tuning/coop.yaml", CoopParams) == P
 
 
-def test_a_lead_as_long_as_the_standoff_is_refused() -> None:
-    with pytest.raises(ParamError, match="rover_target_lead_m"):
-        replace_value(P, "follow.rover_target_lead_m", 3.0)
+def test_a_follow_min_speed_at_the_rovers_speed_limit_is_refused() -> None:
+    with pytest.raises(ParamError, match="min_speed_mps"):
+        replace_value(P, "follow.min_speed_mps", P.vehicles.rover_speed_mps)
 
 
 def test_min_time_point_with_a_10x_faster_drone_is_a_eleventh_of_the_way() -> None:
@@ -128,16 +128,89 @@ def test_meeting_ends_when_within_the_radius_and_both_then_hold() -> None:
     assert any("met in 42.0 s, 0.50 m apart" in t for _, t in out.texts)
 
 
-def test_rover_follows_drone_aims_the_lead_short_of_the_standoff_and_stays_when_close() -> None:
+@given(coord, coord, st.floats(-2.0, 2.0), st.floats(-2.0, 2.0), st.floats(0.05, 5.0))
+def test_follow_velocity_is_the_leaders_plus_the_gain_on_the_distance_error_along_the_sight(
+    n: float, e: float, vn: float, ve: float, gain: float
+) -> None:
+    d = math.hypot(n, e)
+    if d < 1e-3:
+        return
+    u = (n / d, e / d)
+    w = geo.follow_velocity((0.0, 0.0), (n, e), (vn, ve), 3.0, gain)
+    along = w[0] * u[0] + w[1] * u[1]
+    across = -w[0] * u[1] + w[1] * u[0]
+    assert along == pytest.approx(vn * u[0] + ve * u[1] + gain * (d - 3.0), abs=1e-6)
+    assert across == pytest.approx(-vn * u[1] + ve * u[0], abs=1e-6)
+
+
+def test_a_follower_on_the_follow_velocity_closes_the_distance_error_at_the_gains_rate() -> None:
+    # A point follower 5 m behind a leader driving north at 0.3 m/s, standoff 3 m, gain 0.5/s:
+    # e(t) = 2 exp(-0.5 t), whatever the leader's speed (it is fed forward).
+    follower, leader, dt = (0.0, 0.0), (5.0, 0.0), 0.01
+    for _ in range(400):
+        w = geo.follow_velocity(follower, leader, (0.3, 0.0), 3.0, 0.5)
+        follower = (follower[0] + w[0] * dt, follower[1] + w[1] * dt)
+        leader = (leader[0] + 0.3 * dt, leader[1])
+    assert geo.distance_m(follower, leader) - 3.0 == pytest.approx(2.0 * math.exp(-2.0), rel=0.01)
+
+
+def _follow(drone: VehicleFix, age_s: float = 0.0, fence: Fence | None = None) -> CoopOutput:
     state = start(Behaviour.ROVER_FOLLOWS_DRONE, 0.0)
-    _, out = step(state, _inputs(ROVER, VehicleFix(10.0, 0.0, 10.0)), P)
+    inputs = CoopInputs(1.0, ROVER, drone, 0.0, age_s, fence or Fence())
+    _, out = step(state, inputs, P)
+    return out
+
+
+def test_rover_follows_a_moving_drone_through_an_aim_point_at_the_follow_speed() -> None:
     f = P.follow
-    assert out.rover_target_ne_m == pytest.approx(
-        (10.0 - f.standoff_m + f.rover_target_lead_m, 0.0)
-    )
-    assert out.drone_target is None
-    _, out = step(state, _inputs(ROVER, VehicleFix(2.0, 0.0, 10.0)), P)
-    assert out.rover_target_ne_m == ROVER.ne
+    # Drone 3.2 m ahead, driving north at 0.3 m/s: 0.3 + 0.5 * 0.2 = 0.4 m/s, straight on.
+    out = _follow(VehicleFix(3.2, 0.0, 10.0, 0.3, 0.0))
+    assert out.rover_target_ne_m == pytest.approx((f.aim_distance_m, 0.0))
+    assert out.rover_speed_mps == pytest.approx(0.3 + f.distance_gain_per_s * 0.2)
+    assert out.rover_stop_at_target is False
+    # Far behind: the speed is the rover's limit.
+    out = _follow(VehicleFix(20.0, 0.0, 10.0, 0.3, 0.0))
+    assert out.rover_speed_mps == P.vehicles.rover_speed_mps
+    # The drone turned east at the standoff: the rover turns with it (its velocity fed
+    # forward) rather than aim at it and cut inside the turn.
+    out = _follow(VehicleFix(3.0, 0.0, 10.0, 0.0, 0.3))
+    assert out.rover_target_ne_m == pytest.approx((0.0, f.aim_distance_m))
+    assert out.rover_speed_mps == pytest.approx(0.3)
+    # Inside the standoff with the drone driving on, the rover drives on too, slower.
+    out = _follow(VehicleFix(2.8, 0.0, 10.0, 0.3, 0.0))
+    assert out.rover_speed_mps == pytest.approx(0.3 - f.distance_gain_per_s * 0.2)
+
+
+def test_the_drone_fix_is_projected_to_now_on_its_velocity() -> None:
+    # 3.0 m ahead 0.2 s ago at 0.5 m/s north: 3.1 m now.
+    out = _follow(VehicleFix(3.0, 0.0, 10.0, 0.5, 0.0), age_s=0.2)
+    assert out.rover_speed_mps == pytest.approx(0.5 * 1.0)  # 0.5 + 0.5 * 0.1, capped at 0.5
+    out = _follow(VehicleFix(3.0, 0.0, 10.0, 0.2, 0.0), age_s=0.2)
+    assert out.rover_speed_mps == pytest.approx(0.2 + P.follow.distance_gain_per_s * 0.04)
+
+
+def test_rover_stops_at_the_standoff_of_a_stopped_drone_and_stays_inside_it() -> None:
+    f = P.follow
+    # Stopped 3.6 m away (its hover drift below leader_stopped_mps): on at gain x error.
+    out = _follow(VehicleFix(3.6, 0.0, 10.0, 0.05, 0.0))
+    assert out.rover_target_ne_m == pytest.approx((f.aim_distance_m, 0.0))
+    assert out.rover_speed_mps == pytest.approx(f.distance_gain_per_s * 0.6)
+    # Within min_speed / gain of the standoff: stays where it is.
+    out = _follow(VehicleFix(3.0 + 0.9 * f.min_speed_mps / f.distance_gain_per_s, 0.0, 10.0))
+    assert out.rover_target_ne_m == ROVER.ne and out.rover_speed_mps is None
+    # Inside the standoff of a stopped drone: stays (no backing away from it).
+    out = _follow(VehicleFix(2.0, 0.0, 10.0))
+    assert out.rover_target_ne_m == ROVER.ne and out.rover_stop_at_target
+
+
+def test_a_follow_aim_point_beyond_the_fence_is_moved_to_its_edge_and_stopped_at() -> None:
+    edge = Polygon(((-30.0, -30.0), (0.5, -30.0), (0.5, 30.0), (-30.0, 30.0)), True)
+    rover_at_edge = Fence((edge,))
+    out = _follow(VehicleFix(10.0, 0.0, 10.0, 0.3, 0.0), fence=rover_at_edge)
+    assert out.rover_target_ne_m is not None
+    assert out.rover_target_ne_m[0] == pytest.approx(0.5, abs=1e-6)
+    assert out.rover_stop_at_target is True
+    assert any("moved inside" in t for _, t in out.texts)
 
 
 def test_drone_follows_rover_with_offset_height_and_the_rovers_velocity() -> None:

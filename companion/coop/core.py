@@ -1,8 +1,9 @@
 """The cooperative behaviours as one pure step: positions and link ages in, targets out.
 
 `step(state, inputs, params) -> (state, output)` each update. Behaviours (README.md):
-rover follows drone (standoff on the ground), drone follows rover (height and offset, the
-rover's velocity fed forward), meet at the midpoint (both at the slower one's speed, the
+rover follows drone (the standoff on the ground tracked continuously: the drone's velocity fed
+forward plus a gain on the distance error, `_rover_follows`), drone follows rover (height and
+offset, the rover's velocity fed forward), meet at the midpoint (both at the slower one's speed, the
 midpoint recomputed each update), meet in minimum time (both at full speed to the point of
 equal arrival, recomputed each update). Safety, every update: drone targets no lower than the
 altitude floor and no higher than the ceiling; every target, the rover's and the drone's, inside
@@ -100,6 +101,10 @@ class CoopState:
 @dataclass(frozen=True)
 class CoopOutput:
     rover_target_ne_m: geo.Point | None = None
+    # The rover's speed to its target (None: the companion's cruise speed), and whether it
+    # stops there (False: a moving aim point it drives through, the follow law's).
+    rover_speed_mps: float | None = None
+    rover_stop_at_target: bool = True
     rover_hold: bool = False  # stop the rover now (switch it to HOLD)
     drone_target: DroneTarget | None = None
     texts: tuple[tuple[int, str], ...] = ()
@@ -171,7 +176,7 @@ def step(state: CoopState, inputs: CoopInputs, params: CoopParams) -> tuple[Coop
     separation = geo.distance_m(rover.ne, drone.ne)
     fence = _Fencer(inputs.fence, rover.ne)
     try:
-        out = _behaviour(state, rover, drone, params, fence)
+        out = _behaviour(state, inputs, rover, drone, params, fence)
     except _OutsideFenceError:
         return stop(state, "rover outside the fence")
     if fence.moved != state.fence_moved:
@@ -198,6 +203,7 @@ def step(state: CoopState, inputs: CoopInputs, params: CoopParams) -> tuple[Coop
 
 def _behaviour(
     state: CoopState,
+    inputs: CoopInputs,
     rover: VehicleFix,
     drone: VehicleFix,
     params: CoopParams,
@@ -206,12 +212,7 @@ def _behaviour(
     v = params.vehicles
     b = state.behaviour
     if b is Behaviour.ROVER_FOLLOWS_DRONE:
-        f = params.follow
-        target = rover.ne  # within the standoff: stay
-        if geo.distance_m(rover.ne, drone.ne) > f.standoff_m:
-            # The companion stops `lead` short of its target: aim that much nearer.
-            target = geo.standoff_point(rover.ne, drone.ne, f.standoff_m - f.rover_target_lead_m)
-        return CoopOutput(rover_target_ne_m=fence(target))
+        return _rover_follows(rover, drone, inputs.drone_age_s, params, fence)
     if b is Behaviour.DRONE_FOLLOWS_ROVER:
         f = params.follow
         over = (rover.north_m + f.drone_offset_north_m, rover.east_m + f.drone_offset_east_m)
@@ -233,4 +234,40 @@ def _behaviour(
         rover_target_ne_m=point,
         drone_target=DroneTarget(None, h, velocity),
         meeting_point_ne_m=point,
+    )
+
+
+def _rover_follows(
+    rover: VehicleFix, drone: VehicleFix, drone_age_s: float, params: CoopParams, fence: _Fencer
+) -> CoopOutput:
+    """The rover tracks the standoff point continuously (geometry.follow_velocity): its
+    target is an aim point `aim_distance_m` along the desired velocity, driven through at that
+    velocity's speed (capped at the rover's), so it never stops and pivots at each update
+    while the drone moves. A desired speed below `min_speed_mps` holds the rover where it is:
+    the drone stopped and the rover at the standoff (or inside it: it does not back away from
+    a drone that has stopped)."""
+    f = params.follow
+    # The drone's position projected to now on its velocity, as ArduPilot's AP_Follow does:
+    # the fix is up to one telemetry period old (10 Hz: 0.035 m at 0.35 m/s).
+    age = min(max(drone_age_s, 0.0), params.link.drone_timeout_s)
+    leader = (drone.north_m + drone.vel_north_mps * age, drone.east_m + drone.vel_east_mps * age)
+    stopped = drone.ground_speed_mps < f.leader_stopped_mps
+    leader_velocity = (0.0, 0.0) if stopped else (drone.vel_north_mps, drone.vel_east_mps)
+    velocity = geo.follow_velocity(
+        rover.ne, leader, leader_velocity, f.standoff_m, f.distance_gain_per_s
+    )
+    speed = math.hypot(*velocity)
+    inside = geo.distance_m(rover.ne, leader) <= f.standoff_m
+    if speed < f.min_speed_mps or (stopped and inside):
+        return CoopOutput(rover_target_ne_m=fence(rover.ne))  # stay
+    aim = (
+        rover.north_m + velocity[0] / speed * f.aim_distance_m,
+        rover.east_m + velocity[1] / speed * f.aim_distance_m,
+    )
+    target = fence(aim)
+    # An aim point moved back to the fence's edge is a point to stop at, not to drive through.
+    return CoopOutput(
+        rover_target_ne_m=target,
+        rover_speed_mps=min(speed, params.vehicles.rover_speed_mps),
+        rover_stop_at_target=fence.moved,
     )

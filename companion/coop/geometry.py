@@ -22,6 +22,7 @@ __all__ = [
     "Point",
     "distance_m",
     "fenced",
+    "follow_velocity",
     "midpoint",
     "midpoint_time_s",
     "min_time_point",
@@ -68,6 +69,32 @@ def standoff_point(follower: Point, leader: Point, standoff_m: float) -> Point:
     return (
         follower[0] + (leader[0] - follower[0]) * k,
         follower[1] + (leader[1] - follower[1]) * k,
+    )
+
+
+def follow_velocity(
+    follower: Point,
+    leader: Point,
+    leader_velocity_mps: Point,
+    standoff_m: float,
+    gain_per_s: float,
+) -> Point:
+    """The follower's desired ground velocity (north, east) to keep `standoff_m` from a moving
+    leader: the leader's velocity fed forward plus `gain_per_s` × the distance error, along the
+    line of sight (as ArduPilot's follow mode: v = v_leader + K_p · (p_standoff − p)).
+
+    With u the unit vector to the leader and e = |leader − follower| − standoff, this is
+    v_leader + K_p · e · u; its component along u is the leader's speed along the line of
+    sight + K_p · e, so the distance error decays as de/dt = −K_p · e while the follower can
+    match it, and the leader's crossing velocity keeps the follower beside its track rather
+    than cutting inside its turns."""
+    d = distance_m(follower, leader)
+    if d == 0.0:
+        return leader_velocity_mps
+    k = gain_per_s * (d - standoff_m) / d
+    return (
+        leader_velocity_mps[0] + (leader[0] - follower[0]) * k,
+        leader_velocity_mps[1] + (leader[1] - follower[1]) * k,
     )
 
 

@@ -32,13 +32,29 @@ class CoopVehicleParams:
 @dataclass(frozen=True)
 class CoopFollowParams:
     standoff_m: float = number(3.0, "m", 0.5, 100.0, "rover follows drone at this ground distance")
-    rover_target_lead_m: float = number(
-        0.5,
+    # The rover's follow law (companion.coop.geometry.follow_velocity, as ArduPilot's
+    # FOLL_POS_P): desired velocity = the drone's velocity + gain × distance error.
+    distance_gain_per_s: float = number(
+        0.5, "1/s", 0.05, 5.0, "rover follow: speed added per metre of distance error"
+    )
+    aim_distance_m: float = number(
+        1.0,
         "m",
+        0.2,
+        20.0,
+        "rover follow: the rover's target is put this far along its desired velocity "
+        "(guidance steers to it, never stopping there)",
+    )
+    leader_stopped_mps: float = number(
+        0.1, "m/s", 0.0, 5.0, "rover follow: drone slower than this counts as stopped"
+    )
+    min_speed_mps: float = number(
+        0.05,
+        "m/s",
         0.0,
-        10.0,
-        "rover target put this much nearer the drone than the standoff: the companion stops "
-        "this far short of a target (companion.yaml mission.acceptance_radius_m)",
+        1.0,
+        "rover follow: a desired speed below this holds the rover (the drone stopped: the "
+        "rover stops within min_speed / gain of the standoff)",
     )
     drone_height_m: float = number(10.0, "m", 1.0, 500.0, "drone height above home when following")
     drone_offset_north_m: float = number(0.0, "m", -100.0, 100.0, "drone offset from the rover, N")
@@ -92,11 +108,11 @@ class CoopParams:
     link: CoopLinkParams = section(CoopLinkParams)
 
     def __post_init__(self) -> None:
-        f = self.follow
-        if f.rover_target_lead_m >= f.standoff_m:
+        f, v = self.follow, self.vehicles
+        if f.min_speed_mps >= v.rover_speed_mps:
             raise ParamError(
-                f"follow.rover_target_lead_m ({f.rover_target_lead_m}) must be below "
-                f"follow.standoff_m ({f.standoff_m})"
+                f"follow.min_speed_mps ({f.min_speed_mps}) must be below "
+                f"vehicles.rover_speed_mps ({v.rover_speed_mps}): the rover would never follow"
             )
         s = self.safety
         if s.altitude_floor_m >= s.fence_alt_max_m:

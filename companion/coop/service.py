@@ -91,10 +91,14 @@ class RoverView:
 
 @dataclass(frozen=True)
 class RoverOrder:
-    """The rover's part: drive to `target_ne_m`, or hold where it is."""
+    """The rover's part: drive to `target_ne_m`, or hold where it is. `speed_mps` None: the
+    companion's cruise speed; `stop_at_target` False: drive through the target (a moving aim
+    point, re-sent each update) rather than stop there."""
 
     target_ne_m: geo.Point | None
     hold: bool
+    speed_mps: float | None = None
+    stop_at_target: bool = True
 
 
 @dataclass(frozen=True)
@@ -236,7 +240,9 @@ class CoopService:
         if out.rover_hold:
             self._pending = RoverOrder(None, True)
         elif out.rover_target_ne_m is not None:
-            self._pending = RoverOrder(out.rover_target_ne_m, False)
+            self._pending = RoverOrder(
+                out.rover_target_ne_m, False, out.rover_speed_mps, out.rover_stop_at_target
+            )
         if out.drone_target is not None and self._reference is not None:
             self.drone.send_drone_target(self._reference, out.drone_target)
 

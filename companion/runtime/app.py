@@ -324,14 +324,20 @@ class Runtime:
         if activity is Activity.RTL:
             return self._drive_to(home, nav, speed, radius)
         if activity is Activity.GUIDED and self.target is not None:
-            return self._drive_to((self.target.north_m, self.target.east_m), nav, speed, radius)
+            t = self.target
+            if t.speed_mps is not None:
+                speed = min(t.speed_mps, self.companion.mission.max_speed_mps)
+            return self._drive_to((t.north_m, t.east_m), nav, speed, radius, t.stop_at_target)
         return hold
 
     @staticmethod
-    def _drive_to(target: tuple[float, float], nav: NavState, speed: float, radius: float) -> Goal:
-        if math.hypot(target[0] - nav.north_m, target[1] - nav.east_m) <= radius:
+    def _drive_to(
+        target: tuple[float, float], nav: NavState, speed: float, radius: float, stop: bool = True
+    ) -> Goal:
+        near = math.hypot(target[0] - nav.north_m, target[1] - nav.east_m) <= radius
+        if stop and near:
             return Goal(GoalKind.HOLD, target, None, 0.0, radius, True)
-        return Goal(GoalKind.DRIVE, target, None, speed, radius, True)
+        return Goal(GoalKind.DRIVE, target, None, speed, radius, stop)
 
     def _report(
         self,

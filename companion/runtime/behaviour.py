@@ -55,6 +55,9 @@ class GuidedTarget:
     north_m: float
     east_m: float
     set_t_s: float  # when it was set (companion clock)
+    speed_mps: float | None = None  # None: the mission's cruise speed
+    # False: a moving aim point driven through, never stopped at (the cooperation's follow).
+    stop_at_target: bool = True
 
 
 def choose_activity(

@@ -135,7 +135,8 @@ class RuntimeCoop:
         if order is not None and order.target_ne_m is not None:
             self._holding = False
             self._guided_mode(t_s, mode)
-            return GuidedTarget(*order.target_ne_m, t_s)
+            n, e = order.target_ne_m
+            return GuidedTarget(n, e, t_s, order.speed_mps, order.stop_at_target)
         if service.drives_rover and target is not None:
             self._guided_mode(t_s, mode)
         return target

@@ -10,7 +10,10 @@ vehicles:
   drone_sysid: 2  # [1, 255]; MAVLink system id of the drone's autopilot
 follow:
   standoff_m: 3.0  # [0.5, 100] m; rover follows drone at this ground distance
-  rover_target_lead_m: 0.5  # [0, 10] m; rover target put this much nearer the drone than the standoff: the companion stops this far short of a target (companion.yaml mission.acceptance_radius_m)
+  distance_gain_per_s: 0.5  # [0.05, 5] 1/s; rover follow: speed added per metre of distance error
+  aim_distance_m: 1.0  # [0.2, 20] m; rover follow: the rover's target is put this far along its desired velocity (guidance steers to it, never stopping there)
+  leader_stopped_mps: 0.1  # [0, 5] m/s; rover follow: drone slower than this counts as stopped
+  min_speed_mps: 0.05  # [0, 1] m/s; rover follow: a desired speed below this holds the rover (the drone stopped: the rover stops within min_speed / gain of the standoff)
   drone_height_m: 10.0  # [1, 500] m; drone height above home when following
   drone_offset_north_m: 0.0  # [-100, 100] m; drone offset from the rover, N
   drone_offset_east_m: 0.0  # [-100, 100] m; drone offset from the rover, E
@@ -27,4 +30,3 @@ link:
   update_rate_hz: 10.0  # [0.5, 50] Hz; targets computed and sent this often
   heartbeat_rate_hz: 1.0  # [0.2, 10] Hz; our GCS HEARTBEAT rate on the drone link (its failsafe watches it)
   mode_retry_s: 1.0  # [0.1, 10] s; a mode asked of a vehicle again this often until it reports it
-
