@@ -125,14 +125,23 @@ class ChassisLoop:
         knee_beta_rad: Mapping[Wheel, float] | None,
         knee_t_s: float,
         dt_s: float,
+        wheel_spin_radps: Mapping[Wheel, float] | None = None,
     ) -> SuspensionOutputs | None:
-        """Hip torques and wheel loads for this tick; None without params or leg sensors."""
+        """Hip torques and wheel loads for this tick; None without params or leg sensors.
+
+        `wheel_spin_radps` (the encoders) tells the load estimate which way each wheel rolls,
+        so the rolling resistance through its axle gets its sign.
+        """
         self._legs = measure_legs(feedback, knee_beta_rad, knee_t_s, self._legs)
         if self._suspension_params is None or self._legs is None:
             self.last = None
             return None
         inputs = SuspensionInputs(
-            attitude, omega_frd_radps, self._legs.legs, wheel_torque_nm=dict(self._wheel_torque)
+            attitude,
+            omega_frd_radps,
+            self._legs.legs,
+            wheel_torque_nm=dict(self._wheel_torque),
+            wheel_spin_radps=wheel_spin_radps,
         )
         self._s_state, out = suspension_step(
             self._s_state, inputs, self._suspension_params(), self._vehicle, dt_s

@@ -118,6 +118,7 @@ class DrivePipeline:
             inputs.knee_beta_rad,
             inputs.knee_t_s,
             inputs.dt_s,
+            self._spin(inputs),
         )
         if out is None:
             return None, {}, ("no leg sensors: suspension off",)
