@@ -6,12 +6,12 @@
 
 Starts the SITL bridge (`sitl_bridge.cli`) and the companion (`companion.cli`) as separate
 processes, uploads the file as a ground station would (`tools/upload_mission.py`, MAVSDK),
-arms, switches to AUTO, waits for the companion's "Mission complete", drives on a moment so the
-rover comes to rest, and stops everything (also on Ctrl-C or SIGTERM). The run directory holds
-the parameters the run used (`params/`, with the options applied), the children's logs, the
-GCS tlog, the truth the ground station heard (`truth.csv`), the companion's run log and the
-report. Exit status: 0 the mission completed; 1 it did not; 2 bad options or file; 130
-interrupted.
+arms, lets the rover settle (`armed_settle_s` of simulated time), switches to AUTO, waits for the
+companion's "Mission complete", drives on a moment so the rover comes to rest, and stops
+everything (also on Ctrl-C or SIGTERM). The run directory holds the parameters the run used
+(`params/`, with the options applied), the children's logs, the GCS tlog, the truth the ground
+station heard (`truth.csv`), the companion's run log and the report. Exit status: 0 the mission
+completed; 1 it did not; 2 bad options or file; 130 interrupted.
 """
 
 from __future__ import annotations
@@ -169,6 +169,15 @@ def run(opts: RunOptions) -> RunResult:
             gcs.set_stream(msg_id, rate)
         upload_t_s = _upload(gcs, procs, opts.mission, rp)
         _command(clock, gcs, rp, "arming", gcs.arm, lambda: heard.armed, procs)
+        armed_t_s = heard.t_s
+        _wait(
+            clock,
+            "the rover to settle after arming",
+            rp.stall_timeout_s,
+            lambda: heard.t_s >= armed_t_s + rp.armed_settle_s,
+            procs,
+            gcs,
+        )
         _command(
             clock,
             gcs,

@@ -86,6 +86,14 @@ class ReportParams:
     settle_after_s: float = number(
         2.0, "s", 0.0, 60.0, "simulated time driven on after the mission ends (rest, final error)"
     )
+    armed_settle_s: float = number(
+        3.0,
+        "s",
+        0.0,
+        60.0,
+        "simulated time between arming and AUTO: the rover lands from its spawn and the legs"
+        " take the ride height (thesis: within 3 s), as an operator waits before AUTO",
+    )
     max_sim_time_s: float = number(
         600.0, "s", 1.0, 1e6, "stop a run that has not finished after this much simulated time"
     )
