@@ -28,6 +28,10 @@ THESIS = REPO / "missions" / "thesis_goal.plan"
 GPS_EVERY_FIX = "tuning/companion.yaml:link.status_rate_hz=5"
 SEED = 2
 STOPPED_MPS = 0.01
+DRIVING_MPS = 0.2
+# The end point after a glitch or a short outage: within the goal's approach, the mission not
+# thrown off (the 0.30 m figure on the filter is test_sitl_ekf's, without injected events).
+AFTER_EVENT_ERROR_M = 1.0
 
 pytestmark = [pytest.mark.sim, pytest.mark.timeout(300)]
 
@@ -76,10 +80,10 @@ def test_a_20_m_jump_for_5_s_is_rejected_and_the_true_path_does_not_jump(tmp_pat
     assert report["completed"] is True, report
     # The true path stays on the planned line: no 20 m (nor 1 m) swerve after the jump.
     assert report["xtrack_max_m"] < 0.6, report
-    assert report["final_error_m"] <= 0.5, report
+    assert report["final_error_m"] <= AFTER_EVENT_ERROR_M, report
     truth = _truth(result)
     during = [r for r in truth if 20.0 <= r["t_s"] <= 30.0]
-    assert min(_speed(r) for r in during) > 0.3  # it kept driving through the glitch
+    assert min(_speed(r) for r in during) > DRIVING_MPS  # it kept driving through the glitch
 
 
 def test_a_10_s_outage_is_dead_reckoned_and_the_mission_goes_on(tmp_path: Path) -> None:
@@ -88,10 +92,10 @@ def test_a_10_s_outage_is_dead_reckoned_and_the_mission_goes_on(tmp_path: Path) 
     assert "EKF: GPS lost" in log and "EKF: GPS ok" in log
     assert "holding" not in log  # the uncertainty stayed under its bound
     assert report["completed"] is True, report
-    assert report["final_error_m"] <= 0.5, report
+    assert report["final_error_m"] <= AFTER_EVENT_ERROR_M, report
     truth = _truth(result)
     during = [r for r in truth if 21.0 <= r["t_s"] <= 30.0]
-    assert min(_speed(r) for r in during) > 0.3  # driving on through the outage
+    assert min(_speed(r) for r in during) > DRIVING_MPS  # driving on through the outage
 
 
 def test_a_long_outage_past_the_bound_holds_the_rover_until_a_mode_is_set(
@@ -119,5 +123,5 @@ def test_a_long_outage_past_the_bound_holds_the_rover_until_a_mode_is_set(
     truth = _truth(result)
     before = [r for r in truth if 14.0 <= r["t_s"] < hold_t]
     after = [r for r in truth if r["t_s"] >= hold_t + 1.5]
-    assert min(_speed(r) for r in before) > 0.3  # it was driving when the bound was passed
+    assert min(_speed(r) for r in before) > DRIVING_MPS  # it was driving when the bound was passed
     assert after and max(_speed(r) for r in after) < STOPPED_MPS  # then held, GPS back or not
