@@ -82,7 +82,7 @@ class BridgeConfig:
     mission_capacity: int | None = None
     control_rate_hz: float | None = None  # None: params/sim/bridge.yaml
     lockstep_timeout_s: float | None = None
-    lockstep_retry_s: float | None = None  # None: ls.RETRY_S
+    lockstep_retry_s: float | None = None  # None: bridge.yaml clock.lockstep_retry_s
     duration_s: float | None = None  # stop after this much simulated time
     params_dir: Path | None = None
     drone: str = "none"  # a simulated multicopter beside the rover: ardupilot | px4 | none
@@ -143,7 +143,7 @@ class Bridge:
             self.bus.write_ports_file(config.ports_file)
         self.lockstep = ls.Lockstep(
             config.lockstep_timeout_s or self.params.clock.lockstep_timeout_s,
-            config.lockstep_retry_s or ls.RETRY_S,
+            config.lockstep_retry_s or self.params.clock.lockstep_retry_s,
         )
         if config.lockstep_start not in ("hold", "run"):
             raise BridgeError(f"lockstep start {config.lockstep_start!r}: hold or run")

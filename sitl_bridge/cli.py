@@ -15,7 +15,6 @@ from companion.params.schema import ParamError
 from companion.security import SigningKeyError, read_key_file
 from sitl_bridge.bridge import DEFAULT_HOME, Bridge, BridgeConfig, BridgeError, ClockMode
 from sitl_bridge.mavlink.links import AUTOPILOT_SYSTEM, LinkError
-from sitl_bridge.mavlink.lockstep import RETRY_S
 from sitl_bridge.mavlink.modes import Flavour
 from sitl_bridge.mavlink.signing import LinkGuard, SigningConfig
 
@@ -100,7 +99,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         type=float,
         default=None,
         metavar="S",
-        help=f"wall time between copies of LS_TICK while LS_DONE is awaited (default {RETRY_S})",
+        help="wall time between copies of LS_TICK while LS_DONE is awaited "
+        "(default: bridge.yaml clock.lockstep_retry_s)",
     )
     p.add_argument(
         "--lockstep-start",

@@ -97,7 +97,7 @@ def drone(request: pytest.FixtureRequest, tmp_path: Path) -> Iterator[Gcs]:
     with (tmp_path / "bridge.log").open("wb") as out:
         bridge = subprocess.Popen(
             [
-                sys.executable, "-m", "sitl_bridge.cli", "--clock", "fast",
+                sys.executable, "-m", "sitl_bridge.cli", "--physics", "planar", "--clock", "fast",
                 "--gcs", f"udpout:127.0.0.1:{free_udp_port()}",
                 "--companion", f"udpout:127.0.0.1:{free_udp_port()}",
                 "--drone", request.param, "--drone-url", f"udpout:127.0.0.1:{port}",

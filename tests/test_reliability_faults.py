@@ -73,6 +73,8 @@ def bridge_gcs(tmp_path: Path) -> Iterator[mavutil.mavfile]:
                 sys.executable,
                 "-m",
                 "sitl_bridge.cli",
+                "--physics",
+                "planar",
                 "--clock",
                 "realtime",
                 "--gcs",

@@ -74,6 +74,8 @@ def lossy_bridge(
                 sys.executable,
                 "-m",
                 "sitl_bridge.cli",
+                "--physics",
+                "planar",
                 "--clock",
                 "realtime",
                 "--gcs",

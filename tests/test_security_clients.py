@@ -52,6 +52,8 @@ def signed_process(tmp_path: Path) -> Iterator[int]:
                 sys.executable,
                 "-m",
                 "sitl_bridge.cli",
+                "--physics",
+                "planar",
                 "--clock",
                 "realtime",
                 "--gcs",

@@ -53,6 +53,8 @@ def bridge(
                 sys.executable,
                 "-m",
                 "sitl_bridge.cli",
+                "--physics",
+                "planar",
                 "--autopilot",
                 request.param,
                 "--clock",

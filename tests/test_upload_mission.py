@@ -91,7 +91,7 @@ def _bridge(flavour: str, gcs_port: int, log: Path) -> Iterator[RunningBridge]:
     far side of a proxy listening there)."""
     with log.open("wb") as out:
         process = subprocess.Popen(
-            [sys.executable, "-m", "sitl_bridge.cli", "--autopilot", flavour,
+            [sys.executable, "-m", "sitl_bridge.cli", "--physics", "planar", "--autopilot", flavour,
              "--clock", "realtime", "--gcs", f"udpout:127.0.0.1:{gcs_port}",
              "--companion", f"udpout:127.0.0.1:{free_udp_port()}",
              "--mission-capacity", str(CAPACITY), "--seed", "5"],

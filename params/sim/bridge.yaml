@@ -33,5 +33,6 @@ mission:
 clock:
   control_rate_hz: 50.0  # [5, 400] Hz; lockstep tick rate (= companion)
   lockstep_timeout_s: 1.0  # [0.05, 60] s; wall time to wait for LS_DONE, then real-time pace
+  lockstep_retry_s: 0.05  # [0.001, 10] s; wall time between copies of LS_TICK while LS_DONE is awaited (a lost one costs this)
   heartbeat_wall_period_s: 1.0  # [0.1, 10] s; HEARTBEAT period in wall time while lockstep waits
   start_unix_time_s: 1790000000.0  # [0, 4e+09] s; UNIX time at simulated t = 0 (SYSTEM_TIME)

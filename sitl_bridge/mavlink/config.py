@@ -55,6 +55,17 @@ class ClockParams:
     lockstep_timeout_s: float = number(
         1.0, "s", 0.05, 60.0, "wall time to wait for LS_DONE, then real-time pace"
     )
+    # A few companion ticks long (a tick takes 3-10 ms), so a companion that is merely busy is
+    # rarely asked twice, and a lost message costs 50 ms instead of the 1 s timeout. (ArduPilot's
+    # JSON SITL likewise re-sends an unanswered frame with the same frame_count, which the
+    # physics side uses to tell a duplicate from a new step.)
+    lockstep_retry_s: float = number(
+        0.05,
+        "s",
+        0.001,
+        10.0,
+        "wall time between copies of LS_TICK while LS_DONE is awaited (a lost one costs this)",
+    )
     heartbeat_wall_period_s: float = number(
         1.0, "s", 0.1, 10.0, "HEARTBEAT period in wall time while lockstep waits"
     )

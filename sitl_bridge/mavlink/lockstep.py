@@ -20,18 +20,12 @@ from dataclasses import dataclass
 
 from pymavlink.dialects.v20 import common as mav
 
-__all__ = ["LS_DONE", "LS_TICK", "RETRY_S", "Lockstep", "done_index", "tick_message"]
+__all__ = ["LS_DONE", "LS_TICK", "Lockstep", "done_index", "tick_message"]
 
 log = logging.getLogger(__name__)
 
 LS_TICK = "LS_TICK"
 LS_DONE = "LS_DONE"
-# Wall time between copies of LS_TICK while LS_DONE is awaited: a few companion ticks long
-# (a tick takes 3-10 ms), so a companion that is merely busy is rarely asked twice, and a
-# lost message costs 50 ms instead of the 1 s timeout. (ArduPilot's JSON SITL likewise
-# re-sends an unanswered frame with the same frame_count, which the physics side uses to
-# tell a duplicate from a new step.)
-RETRY_S = 0.05
 
 
 def tick_message(k: int, t_s: float) -> mav.MAVLink_message:
