@@ -18,6 +18,7 @@ from typing import Any
 
 from companion.clock import Clock
 from companion.drivers.roboclaw_actuators import ActuatorDriver
+from companion.drivers.roboclaw_link import RoboClawError
 from companion.frames import GeoPoint, ned_from_geodetic
 from companion.gcs.param_server import ParamServer
 from companion.gcs.registry import ParamRegistry
@@ -374,6 +375,10 @@ class Runtime:
     def close(self) -> None:
         try:
             self.actuators.stop()
+        except (RoboClawError, OSError) as e:
+            # A unit already gone (unplugged, or the SITL bridge ended first): its own serial
+            # timeout stops its motors; say so and close the rest.
+            log.warning("could not send the final stop to the motor drives: %s", e)
         finally:
             self.actuators.close()
             if self.runlog is not None:
