@@ -34,7 +34,7 @@ manoeuvre:
   approach_speed_mps: 0.4  # [0.01, 0.5] m/s; APPROACH speed ceiling
   approach_min_speed_mps: 0.05  # [0.005, 0.5] m/s; APPROACH speed floor, so the rover arrives
   approach_decel_mps2: 0.3  # [0.01, 5] m/s^2; braking profile v = sqrt(2 a d) towards the stop radius
-  stop_radius_m: 0.05  # [0.005, 5] m; STOP within this of the final point
+  stop_radius_m: 0.02  # [0.005, 5] m; STOP within this of the final point
   stop_exit_radius_m: 0.3  # [0.01, 10] m; STOP is left only when pushed beyond this
 pure_pursuit:
   lookahead_gain_s: 1.0  # [0.01, 20] s; lookahead = gain x speed
