@@ -17,6 +17,10 @@ CP = load_named("tuning/control.yaml", ControlParams)
 VEHICLE = load_vehicle()
 GEO = nominal_geometry(VEHICLE)
 DT = 0.02
+# the command limits seen without the speed setpoint ramp in the way
+NO_RAMP = dataclasses.replace(
+    CP, limits=dataclasses.replace(CP.limits, accel_mps2=0.0, decel_mps2=0.0)
+)
 
 
 def inp(
@@ -44,7 +48,7 @@ def test_signs_turn_clockwise_means_left_pushes() -> None:
 
 
 def test_command_limits_keep_the_turn() -> None:
-    ctrl = MotionController(CP, VEHICLE)
+    ctrl = MotionController(NO_RAMP, VEHICLE)
     out = ctrl.update(inp(0.9, 0.0), DT)
     assert out.speed_cmd_mps == CP.limits.max_speed_mps
     out = ctrl.update(inp(0.5, 1.5), DT)  # sides would need 0.5 + 0.35·1.5 > 0.7 m/s
@@ -126,3 +130,36 @@ def test_non_finite_inputs_are_named() -> None:
     ctrl = MotionController(CP, VEHICLE)
     with pytest.raises(ValueError, match="yaw_rate_radps"):
         ctrl.update(inp(0.3, 0.0, 0.3, float("nan")), DT)
+
+
+def test_speed_integrator_does_not_wind_while_steering_takes_the_mixer() -> None:
+    # A pivot's full steering leaves the throttle no share (steering wins): the speed loop
+    # must not integrate the error it cannot act on, or it overshoots once the turn lets go.
+    assert CP.mixer.steering_priority == 1.0
+    ctrl = MotionController(NO_RAMP, VEHICLE)
+    half = CP.mixer.half_range_pwm_us
+    integral_at_full: float | None = None
+    for _ in range(250):  # 5 s: the rover cannot turn (measured 0) nor move
+        out = ctrl.update(inp(0.5, 1.5, 0.0, 0.0), DT)
+        if out.steering_pwm_us == CP.mixer.neutral_pwm_us + half:  # past the steering slew
+            assert out.throttle_pwm_us == CP.mixer.neutral_pwm_us and out.throttle_limited
+            if integral_at_full is None:
+                integral_at_full = ctrl.state.speed.integrator
+    assert integral_at_full is not None
+    assert ctrl.state.speed.integrator <= integral_at_full  # 4.8 s of error, not integrated
+    assert ctrl.state.speed.integrator < 0.05 * NO_RAMP.speed.integrator_limit_us
+
+
+def test_speed_setpoint_ramps_at_the_acceleration_limit() -> None:
+    a = CP.limits.accel_mps2
+    assert a > 0.0
+    ctrl = MotionController(CP, VEHICLE)
+    for k in range(1, 80):
+        out = ctrl.update(inp(0.5, 0.0, 0.0, 0.0), DT)
+        assert out.speed_cmd_mps == pytest.approx(min(0.5, a * k * DT), abs=1e-12)
+    # a fresh controller taking over a rolling rover starts from its speed: no step down
+    fresh = MotionController(CP, VEHICLE).update(inp(0.5, 0.0, 0.45, 0.0), DT)
+    assert fresh.speed_cmd_mps == pytest.approx(0.45 + a * DT)
+    # a stop is not delayed by the ramp when decel_mps2 = 0
+    assert CP.limits.decel_mps2 == 0.0
+    assert ctrl.update(inp(0.0, 0.0, 0.5, 0.0), DT).speed_cmd_mps == 0.0

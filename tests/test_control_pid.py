@@ -112,6 +112,16 @@ def test_bad_steps_are_refused() -> None:
     with pytest.raises(ValueError, match="not finite"):
         pid_step(PidState(), math.nan, 0.0, BASE, DT)
     with pytest.raises(ValueError, match="output_min"):
-        dataclasses.replace(BASE, output_min=10.0)
+        dataclasses.replace(BASE, output_min=10.5)
     with pytest.raises(ValueError, match="ki"):
         dataclasses.replace(BASE, ki=-1.0)
+
+
+def test_equal_limits_hold_the_output_and_the_integrator() -> None:
+    # A loop whose share of the mixer is taken is given equal limits: held, not winding.
+    held = dataclasses.replace(BASE, output_min=0.0, output_max=0.0)
+    st = PidState()
+    for _ in range(500):
+        st, out = pid_step(st, 4.0, 0.0, held, DT)
+        assert out.output == 0.0 and out.saturated
+    assert st.integrator == 0.0

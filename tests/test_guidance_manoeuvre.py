@@ -5,8 +5,10 @@ from __future__ import annotations
 import dataclasses
 import math
 import random
+from pathlib import Path
 
 import pytest
+import yaml
 
 from companion.guidance.core import GuidanceInputs, GuidanceState, step
 from companion.guidance.manoeuvre import Manoeuvre, ManoeuvreState, Reason, next_manoeuvre
@@ -16,6 +18,8 @@ from companion.params import ParamError, load_named
 GP = load_named("tuning/guidance.yaml", GuidanceParams)
 MP = GP.manoeuvre
 DEG = math.pi / 180.0
+EXIT_DEG = MP.rotate_exit_rad / DEG
+ENTER_DEG = MP.rotate_enter_rad / DEG
 
 
 def nm(
@@ -28,9 +32,9 @@ def test_start_rotates_the_short_way_then_moves() -> None:
     s = nm(ManoeuvreState(), -123.7, 18.0)
     assert s.manoeuvre is Manoeuvre.ROTATE and s.reason is Reason.START
     assert s.rotate_sign == -1.0  # counter-clockwise
-    s = nm(s, -61.0, 18.0)
+    s = nm(s, -(EXIT_DEG + 1.0), 18.0)
     assert s.manoeuvre is Manoeuvre.ROTATE
-    s = nm(s, -59.0, 18.0)
+    s = nm(s, -(EXIT_DEG - 1.0), 18.0)
     assert s.manoeuvre is Manoeuvre.MOVE and s.reason is Reason.ALIGNED
     assert s.transitions == 2  # the start counts as one
 
@@ -38,14 +42,16 @@ def test_start_rotates_the_short_way_then_moves() -> None:
 def test_rotate_hysteresis_between_exit_and_enter() -> None:
     s = nm(ManoeuvreState(), 10.0, 18.0)
     assert s.manoeuvre is Manoeuvre.MOVE
-    for eta in (70.0, 85.0, -89.0, 75.0):  # between 60° and 90°: keep driving
+    span = ENTER_DEG - EXIT_DEG
+    between = (EXIT_DEG + 0.2 * span, EXIT_DEG + 0.8 * span, -(ENTER_DEG - 1.0), EXIT_DEG + 1.0)
+    for eta in between:  # between rotate_exit and rotate_enter: keep driving
         s = nm(s, eta, 18.0)
         assert s.manoeuvre is Manoeuvre.MOVE
-    s = nm(s, 95.0, 18.0)
+    s = nm(s, ENTER_DEG + 5.0, 18.0)
     assert s.manoeuvre is Manoeuvre.ROTATE and s.reason is Reason.HEADING_ERROR
     assert s.rotate_sign == 1.0
-    s = nm(s, 70.0, 18.0)
-    assert s.manoeuvre is Manoeuvre.ROTATE  # not yet below 60°
+    s = nm(s, EXIT_DEG + 1.0, 18.0)
+    assert s.manoeuvre is Manoeuvre.ROTATE  # not yet below rotate_exit
 
 
 def test_rotate_keeps_its_direction_through_180() -> None:
@@ -92,7 +98,7 @@ def test_intermediate_points_never_approach_or_stop() -> None:
 
 def test_new_leg_re_evaluates() -> None:
     s = nm(ManoeuvreState(), 0.0, 10.0)
-    s = nm(s, 80.0, 10.0, new_leg=True)  # a corner of 80°: pivot (≥ 60° from a fresh start)
+    s = nm(s, 80.0, 10.0, new_leg=True)  # a corner of 80°: pivot (≥ rotate_exit from a fresh start)
     assert s.manoeuvre is Manoeuvre.ROTATE and s.reason is Reason.NEW_LEG
 
 
@@ -178,5 +184,7 @@ def test_core_refuses_bad_inputs() -> None:
 
 
 def test_guidance_params_load_with_degrees_converted() -> None:
-    assert MP.rotate_exit_rad == pytest.approx(60.0 * DEG)
+    raw = yaml.safe_load((Path(__file__).parents[1] / "params/tuning/guidance.yaml").read_text())
+    assert MP.rotate_exit_rad == pytest.approx(raw["manoeuvre"]["rotate_exit_deg"] * DEG)
+    assert MP.rotate_rate_radps == pytest.approx(raw["manoeuvre"]["rotate_rate_degps"] * DEG)
     assert isinstance(MP, ManoeuvreParams)

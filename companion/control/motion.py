@@ -14,12 +14,12 @@ wraps it for the loop and checks the parameters against the vehicle once.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from companion.control.motor_map import max_output_torque_nm
-from companion.control.params import ControlParams, SpeedGains, YawRateGains
+from companion.control.params import ControlParams, LimitParams, SpeedGains, YawRateGains
 from companion.control.pid import PidConfig, PidOutput, PidState, pid_step, transfer
-from companion.control.skid import SideTorques, fraction_to_pwm, mix, side_torques
+from companion.control.skid import SideTorques, fraction_to_pwm, headroom, mix, side_torques
 from companion.geometry import WheelGeometry, nominal_geometry
 from companion.guidance.manoeuvre import Manoeuvre
 from companion.model.kinematics import (
@@ -56,6 +56,7 @@ class MotionState:
     speed: PidState = field(default_factory=PidState)
     yaw_rate: PidState = field(default_factory=PidState)
     manoeuvre: Manoeuvre | None = None
+    speed_ramp_mps: float | None = None  # the ramped speed setpoint (None: start from measured)
 
 
 @dataclass(frozen=True)
@@ -131,6 +132,65 @@ def yaw_rate_pid_config(params: ControlParams, manoeuvre: Manoeuvre) -> PidConfi
     )
 
 
+def _ramp(
+    last_mps: float | None, target_mps: float, measured_mps: float, lim: LimitParams, dt_s: float
+) -> float:
+    """The speed setpoint moved towards the command at most at the accel/decel limit."""
+    if last_mps is None:
+        # A fresh ramp starts where the rover is, so taking over a rolling rover is bumpless.
+        last_mps = max(-lim.max_speed_mps, min(lim.max_speed_mps, measured_mps))
+    speeding_up = abs(target_mps) > abs(last_mps) and target_mps * last_mps >= 0.0
+    rate = lim.accel_mps2 if speeding_up else lim.decel_mps2
+    if rate <= 0.0:
+        return target_mps
+    step_max = rate * dt_s
+    return max(last_mps - step_max, min(last_mps + step_max, target_mps))
+
+
+def _narrowed(config: PidConfig, share: float) -> PidConfig:
+    return replace(
+        config, output_min=config.output_min * share, output_max=config.output_max * share
+    )
+
+
+def _loops(
+    speed_state: PidState,
+    yaw_state: PidState,
+    v_cmd: float,
+    w_cmd: float,
+    inputs: MotionInputs,
+    speed_cfg: PidConfig,
+    yaw_cfg: PidConfig,
+    params: ControlParams,
+    dt_s: float,
+) -> tuple[PidState, PidOutput, PidState, PidOutput, tuple[bool, bool]]:
+    """Both PIDs, the mixer's winner first: the loser's output is limited to what the mixer
+    leaves it (`skid.headroom`), so its integrator cannot wind up while its share is taken
+    (the speed integrator during a pivot's full steering would otherwise overshoot the cruise
+    speed once the turn lets go). Returns whether each loop was held by that headroom."""
+    half = params.mixer.half_range_pwm_us
+    priority = params.mixer.steering_priority
+    if priority >= 0.5:
+        yaw_state, yaw_out = pid_step(yaw_state, w_cmd, inputs.yaw_rate_radps, yaw_cfg, dt_s)
+        share, _ = headroom(yaw_out.output / half, 0.0, priority)
+        speed_state, speed_out = pid_step(
+            speed_state, v_cmd, inputs.speed_mps, _narrowed(speed_cfg, share), dt_s
+        )
+        return (
+            speed_state,
+            speed_out,
+            yaw_state,
+            yaw_out,
+            (share < 1.0 and speed_out.saturated, False),
+        )
+    speed_state, speed_out = pid_step(speed_state, v_cmd, inputs.speed_mps, speed_cfg, dt_s)
+    _, share = headroom(0.0, speed_out.output / half, priority)
+    yaw_state, yaw_out = pid_step(
+        yaw_state, w_cmd, inputs.yaw_rate_radps, _narrowed(yaw_cfg, share), dt_s
+    )
+    return speed_state, speed_out, yaw_state, yaw_out, (False, share < 1.0 and yaw_out.saturated)
+
+
 def step(
     state: MotionState,
     inputs: MotionInputs,
@@ -143,6 +203,8 @@ def step(
             raise ValueError(f"motion step: {name} = {getattr(inputs, name)} is not finite")
     lim = params.limits
     v_cmd = max(-lim.max_speed_mps, min(lim.max_speed_mps, inputs.speed_cmd_mps))
+    ramp = _ramp(state.speed_ramp_mps, v_cmd, inputs.speed_mps, lim, dt_s)
+    v_cmd = ramp
     w_cmd = max(-lim.max_yaw_rate_radps, min(lim.max_yaw_rate_radps, inputs.yaw_rate_cmd_radps))
     v_cmd, w_cmd = limit_to_wheel_speed(v_cmd, w_cmd, geometry.half_track_m, lim.max_side_speed_mps)
     commanded = enforce_icr_bound(
@@ -164,14 +226,18 @@ def step(
         and abs(inputs.speed_mps) < lim.stopped_speed_mps
         and abs(inputs.yaw_rate_radps) * geometry.half_track_m < lim.stopped_speed_mps
     )
+    ramp_state: float | None = ramp
     if released:
         # At rest in STOP: let go (friction holds a skid-steer) and forget the integrators, as
         # ArduPilot's stop throttle does; otherwise a held integral would creep the rover on.
         speed_state, yaw_state = PidState(), PidState()
+        ramp_state = None
         speed_out = yaw_out = PidOutput(0.0, 0.0, 0.0, 0.0, 0.0, False)
+        held = (False, False)
     else:
-        speed_state, speed_out = pid_step(speed_state, v_cmd, inputs.speed_mps, speed_cfg, dt_s)
-        yaw_state, yaw_out = pid_step(yaw_state, w_cmd, inputs.yaw_rate_radps, yaw_cfg, dt_s)
+        speed_state, speed_out, yaw_state, yaw_out, held = _loops(
+            speed_state, yaw_state, v_cmd, w_cmd, inputs, speed_cfg, yaw_cfg, params, dt_s
+        )
 
     mixer = params.mixer
     result = mix(
@@ -188,11 +254,11 @@ def step(
         icr_x_cmd_m=icr_x_m(commanded),
         speed_pid=speed_out,
         yaw_rate_pid=yaw_out,
-        throttle_limited=result.throttle_limited,
-        steering_limited=result.steering_limited,
+        throttle_limited=result.throttle_limited or held[0],
+        steering_limited=result.steering_limited or held[1],
         released=released,
     )
-    return MotionState(speed_state, yaw_state, inputs.manoeuvre), out
+    return MotionState(speed_state, yaw_state, inputs.manoeuvre, ramp_state), out
 
 
 class MotionController:

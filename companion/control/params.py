@@ -85,6 +85,14 @@ class MixerParams:
 @dataclass(frozen=True)
 class LimitParams:
     max_speed_mps: float = number(0.5, "m/s", 0.01, 2.0, "commanded speed clamp (competition)")
+    # As ArduPilot's ATC_ACCEL_MAX / ATC_DECEL_MAX: the speed loop follows a ramp, not a step,
+    # so its integrator does not wind up on the error of a step the plant cannot follow.
+    accel_mps2: float = number(
+        0.5, "m/s^2", 0.0, 10.0, "speed setpoint ramp while speeding up (0 = none)"
+    )
+    decel_mps2: float = number(
+        1.0, "m/s^2", 0.0, 10.0, "speed setpoint ramp while slowing down (0 = none)"
+    )
     max_yaw_rate_radps: float = number(90.0, "deg/s", 1.0, 360.0, "commanded yaw rate clamp")
     max_side_speed_mps: float = number(
         0.7, "m/s", 0.05, 5.0, "largest wheel ground speed a command may ask for"

@@ -42,8 +42,12 @@ class PidConfig:
     slew_per_s: float  # largest output change per second; 0 = unlimited
 
     def __post_init__(self) -> None:
-        if not self.output_min < self.output_max:
-            raise ValueError(f"PID output_min {self.output_min} must be below {self.output_max}")
+        # Equal limits are allowed: a loop whose actuator share is taken by another (the
+        # mixer's priority) is held at that one value, and its integrator does not wind.
+        if not self.output_min <= self.output_max:
+            raise ValueError(
+                f"PID output_min {self.output_min} must not be above {self.output_max}"
+            )
         if not self.ff_static_band > 0.0:
             raise ValueError(f"PID ff_static_band must be positive, got {self.ff_static_band}")
         for name in (

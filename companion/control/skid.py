@@ -28,6 +28,7 @@ __all__ = [
     "SideTorques",
     "equal_split",
     "fraction_to_pwm",
+    "headroom",
     "mix",
     "pwm_to_fraction",
     "side_torques",
@@ -88,6 +89,20 @@ def mix(throttle: float, steering: float, steering_priority: float) -> MixResult
         throttle_limited=abs(t) < abs(t0) or t0 != throttle,
         steering_limited=abs(s) < abs(s0) or s0 != steering,
     )
+
+
+def headroom(steering: float, throttle: float, steering_priority: float) -> tuple[float, float]:
+    """What the mixer leaves the loop that loses on saturation, as a fraction of full scale.
+
+    With steering winning (priority ≥ 0.5) the throttle headroom is the share of a full-scale
+    throttle demand `mix` keeps beside this steering, and the steering headroom is 1; with
+    throttle winning the reverse. The losing loop's PID gets its output limited to it, so its
+    integrator does not wind up against a cut it cannot see (as ArduPilot's motor limit flags
+    stop the speed and steering integrators).
+    """
+    if steering_priority >= 0.5:
+        return abs(mix(1.0, steering, steering_priority).throttle), 1.0
+    return 1.0, abs(mix(throttle, 1.0, steering_priority).steering)
 
 
 def side_torques(result: MixResult, mixer: MixerParams) -> SideTorques:

@@ -6,6 +6,16 @@
 # of thrust and 1 us of steering 0.56 N m of yaw moment. The Coulomb feed-forwards come from
 # the ground model: rolling resistance 0.06 x 490 N = 29 N -> 18 us; lateral sliding on a
 # turn 0.45 x sum(N_i |x_i|) = 63 N m -> 113 us, plus the rolling moment on a pivot -> 131 us.
+# The yaw-rate Coulomb feed-forward acts in ROTATE only. A pivot slides every wheel sideways
+# and needs its break-away moment at once; a rolling rover's lateral force grows with the slip
+# (viscous-like near zero yaw rate), so a switched 113 us across +-3 deg/s made the straight a
+# relay limit cycle (+-6 deg/s at 2.5 s, L1 commands amplified three times). Rolling, the yaw
+# loop has a proportional feed-forward instead (as ArduPilot's ATC_STR_RAT_FF), below the
+# PyBullet rover's 160 us per rad/s so it never over-steers on its own.
+# Speed: the setpoint ramps up at accel (ArduPilot ATC_ACCEL_MAX) and the speed loop's output is
+# limited to what the mixer leaves beside the steering, so neither the step after a pivot nor
+# the pivot itself winds the speed integrator (it overshot to 0.72 m/s); MOVE's speed ki is low
+# because rolling needs only the rolling-resistance feed-forward.
 # Gains per manoeuvre (gain scheduling): ROTATE and STOP brake harder (speed kp), APPROACH adds
 # a little yaw-rate D to damp the swing as L1 shrinks onto the final point (thesis §4.1).
 # stopped_speed must exceed guidance approach_min_speed so STOP lets go on arrival.
@@ -22,7 +32,7 @@ speed:
     ff_static_us: 18.0  # [0, 500] us; Coulomb feed-forward (rolling resistance)
   move:
     kp_us_per_mps: 300.0  # [0, 100000] us/(m/s); proportional
-    ki_us_per_m: 300.0  # [0, 100000] us/m; integral (per m/s of error per s)
+    ki_us_per_m: 100.0  # [0, 100000] us/m; integral (per m/s of error per s)
     kd_us_s2_per_m: 0.0  # [0, 10000] us s^2/m; derivative on measured speed
     ff_us_per_mps: 5.0  # [0, 10000] us/(m/s); feed-forward on the setpoint
     ff_static_us: 18.0  # [0, 500] us; Coulomb feed-forward (rolling resistance)
@@ -53,20 +63,20 @@ yaw_rate:
     kp_us_per_radps: 300.0  # [0, 100000] us/(rad/s); proportional
     ki_us_per_rad: 1000.0  # [0, 100000] us/rad; integral (per rad/s of error per s)
     kd_us_s2_per_rad: 0.0  # [0, 10000] us s^2/rad; derivative on measured rate
-    ff_us_per_radps: 0.0  # [0, 10000] us/(rad/s); feed-forward on the setpoint
-    ff_static_us: 113.0  # [0, 500] us; Coulomb feed-forward (lateral sliding)
+    ff_us_per_radps: 100.0  # [0, 10000] us/(rad/s); feed-forward on the setpoint
+    ff_static_us: 0.0  # [0, 500] us; Coulomb feed-forward (lateral sliding)
   approach:
     kp_us_per_radps: 300.0  # [0, 100000] us/(rad/s); proportional
     ki_us_per_rad: 1000.0  # [0, 100000] us/rad; integral (per rad/s of error per s)
     kd_us_s2_per_rad: 5.0  # [0, 10000] us s^2/rad; derivative on measured rate
-    ff_us_per_radps: 0.0  # [0, 10000] us/(rad/s); feed-forward on the setpoint
-    ff_static_us: 113.0  # [0, 500] us; Coulomb feed-forward (lateral sliding)
+    ff_us_per_radps: 100.0  # [0, 10000] us/(rad/s); feed-forward on the setpoint
+    ff_static_us: 0.0  # [0, 500] us; Coulomb feed-forward (lateral sliding)
   stop:
     kp_us_per_radps: 300.0  # [0, 100000] us/(rad/s); proportional
     ki_us_per_rad: 1000.0  # [0, 100000] us/rad; integral (per rad/s of error per s)
     kd_us_s2_per_rad: 0.0  # [0, 10000] us s^2/rad; derivative on measured rate
     ff_us_per_radps: 0.0  # [0, 10000] us/(rad/s); feed-forward on the setpoint
-    ff_static_us: 113.0  # [0, 500] us; Coulomb feed-forward (lateral sliding)
+    ff_static_us: 0.0  # [0, 500] us; Coulomb feed-forward (lateral sliding)
 mixer:
   neutral_pwm_us: 1500.0  # [1000, 2000] us; RC neutral
   half_range_pwm_us: 500.0  # [100, 1000] us; neutral to full scale
@@ -74,6 +84,8 @@ mixer:
   steering_priority: 1.0  # [0, 1]; on saturation: 0 throttle wins, 0.5 even scaling, 1 steering wins
 limits:
   max_speed_mps: 0.5  # [0.01, 2] m/s; commanded speed clamp (competition)
+  accel_mps2: 0.5  # [0, 10] m/s^2; speed setpoint ramp while speeding up (0 = none)
+  decel_mps2: 0.0  # [0, 10] m/s^2; speed setpoint ramp while slowing down (0 = none)
   max_yaw_rate_degps: 90.0  # [1, 360] deg/s; commanded yaw rate clamp
   max_side_speed_mps: 0.7  # [0.05, 5] m/s; largest wheel ground speed a command may ask for
   icr_x_m: 0.0  # [-1, 1] m; commanded x_ICR from the CoM (Caracciolo)

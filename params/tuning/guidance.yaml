@@ -6,8 +6,13 @@
 # 0.5 m/s cruise, about two track widths, short enough that the swing after a pivot stays
 # under 0.2 m. The cross-track integrator is five times ArduPilot's L1_XTRACK_I default: the
 # rover is slow and its L1 short, so 0.02 /s would need 100 m of leg to take out an offset.
-# Manoeuvres: pivot (ROTATE) until |eta| < 60 deg as in the thesis, at ArduPilot's
-# WP_PIVOT_RATE default of 60 deg/s; braking profile sqrt(2 a d) inside the approach radius.
+# Manoeuvres: pivot (ROTATE) at 25 deg/s, inside SPEC 1's 0.1-0.5 rad/s: on loose sand a pivot
+# is limited by the soil's shear, not the motors (the PyBullet rover tops out near 29 deg/s at
+# full steering), and a rate it can hold keeps the yaw-rate integrator out of saturation. The
+# pivot ends at |eta| < 40 deg rather than the thesis' 60: MOVE then starts with less turn to
+# take out while it speeds up (at 60 the rover swung +-20 deg/s across the line). Thesis
+# scenario 41.7 s on PyBullet, 40.9 s planar (<= 42). Braking profile sqrt(2 a d) inside the
+# approach radius.
 # stop_radius must stay below the final-position tolerance (0.10 m in the thesis scenario).
 l1:
   mode: period  # one of period, distance; L1 from period and damping, or a fixed distance
@@ -23,9 +28,9 @@ l1:
   xtrack_i_window_deg: 5.0  # [0.1, 45] deg; integrate only while the track angle to the L1 point is below
   xtrack_i_limit_deg: 5.73  # [0, 30] deg; cross-track integrator clamp
 manoeuvre:
-  rotate_exit_deg: 60.0  # [1, 170] deg; ROTATE ends when |η| falls below this (thesis: 60°)
+  rotate_exit_deg: 40.0  # [1, 170] deg; ROTATE ends when |η| falls below this (thesis: 60°)
   rotate_enter_deg: 90.0  # [2, 179] deg; MOVE or APPROACH turns to ROTATE above this |η|
-  rotate_rate_degps: 60.0  # [1, 180] deg/s; turn rate on the spot
+  rotate_rate_degps: 25.0  # [1, 180] deg/s; turn rate on the spot
   cruise_speed_mps: 0.5  # [0.01, 0.5] m/s; MOVE speed (0.5 m/s competition cap)
   turn_speed_floor: 0.3  # [0, 1]; MOVE speed scales with cos η down to this share of cruise (1 = off)
   max_yaw_rate_degps: 60.0  # [1, 180] deg/s; L1 yaw rate clamp
