@@ -263,7 +263,12 @@ def main(argv: list[str] | None = None) -> int:
                 file=sys.stderr,
             )
             return 1
-        nav_source = EkfSource(registry.get("estimation"), vehicle.wheel.radius_m)
+        nav_source = EkfSource(
+            registry.get("estimation"),
+            vehicle.wheel.radius_m,
+            link.mav,
+            lambda: registry.get("companion").failsafe.resume_on_recovery,
+        )
     runtime = Runtime(config, clock, registry, link, actuators, pipeline, nav_source, coop)
     stopping = False
 

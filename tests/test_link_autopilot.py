@@ -79,7 +79,7 @@ def test_streams_requested_with_set_message_interval(pair: Pair) -> None:
         33: 20000,
         30: 20000,
         105: 20000,
-        24: 500000,
+        24: 200000,  # GPS_RAW_INT at the receiver's 5 Hz
         1: 500000,
         42: 500000,
         242: 1000000,

@@ -25,7 +25,6 @@ sys.path.insert(0, str(REPO / "tools"))
 import sitl_mission
 
 THESIS = REPO / "missions" / "thesis_goal.plan"
-GPS_EVERY_FIX = "tuning/companion.yaml:link.status_rate_hz=5"
 SEED = 2
 STOPPED_MPS = 0.01
 DRIVING_MPS = 0.2
@@ -51,7 +50,7 @@ def _run(tmp_path: Path, overrides: tuple[str, ...], max_sim_time_s: float | Non
         run_dir=tmp_path / "run",
         progress=False,
         max_sim_time_s=max_sim_time_s,
-        overrides=(GPS_EVERY_FIX, *overrides),
+        overrides=overrides,
     )
     return sitl_mission.run(opts)
 

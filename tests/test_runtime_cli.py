@@ -23,6 +23,7 @@ OPTIONS = (
     "--log-level",
     "--signing-key",
     "--config",
+    "--drone-url",
 )
 
 

@@ -22,7 +22,6 @@ import sitl_mission
 
 THESIS = REPO / "missions" / "thesis_goal.plan"
 SEEDS = (1, 2, 3)
-GPS_EVERY_FIX = "tuning/companion.yaml:link.status_rate_hz=5"
 GOAL_TOLERANCE_M = 0.30  # issue 8
 
 
@@ -41,7 +40,6 @@ def test_thesis_scenario_on_the_companion_filter_ends_within_30_cm(
         start_yaw_deg=180.0,  # the thesis scenario starts facing south
         run_dir=tmp_path / "run",
         progress=False,
-        overrides=(GPS_EVERY_FIX,),
     )
     result = sitl_mission.run(opts)
     report = result.report

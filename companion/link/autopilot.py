@@ -126,7 +126,12 @@ class AutopilotLink:
         self._timeout_s = autopilot_timeout_s
         self._tlog = _Tlog(tlog_path, clock) if tlog_path is not None else None
         self._streams = StreamRequester(
-            stream_plan(params.position_rate_hz, params.attitude_rate_hz, params.status_rate_hz),
+            stream_plan(
+                params.position_rate_hz,
+                params.attitude_rate_hz,
+                params.status_rate_hz,
+                params.gps_rate_hz,
+            ),
             params.ack_timeout_s,
             params.max_attempts,
         )

@@ -66,14 +66,14 @@ class StreamPlan:
 
 
 def stream_plan(
-    position_rate_hz: float, attitude_rate_hz: float, status_rate_hz: float
+    position_rate_hz: float, attitude_rate_hz: float, status_rate_hz: float, gps_rate_hz: float
 ) -> StreamPlan:
-    """The messages and rates the runtime needs."""
+    """The messages and rates the runtime needs (GPS at its receiver's rate: every fix counts)."""
     requests = (
         StreamRequest(MSG_GLOBAL_POSITION_INT, "GLOBAL_POSITION_INT", position_rate_hz),
         StreamRequest(MSG_ATTITUDE, "ATTITUDE", attitude_rate_hz),
         StreamRequest(MSG_HIGHRES_IMU, "HIGHRES_IMU", attitude_rate_hz),
-        StreamRequest(MSG_GPS_RAW_INT, "GPS_RAW_INT", status_rate_hz),
+        StreamRequest(MSG_GPS_RAW_INT, "GPS_RAW_INT", gps_rate_hz),
         StreamRequest(MSG_SYS_STATUS, "SYS_STATUS", status_rate_hz),
         StreamRequest(MSG_MISSION_CURRENT, "MISSION_CURRENT", status_rate_hz),
         StreamRequest(MSG_HOME_POSITION, "HOME_POSITION", min(status_rate_hz, 1.0)),

@@ -27,7 +27,10 @@ class LinkParams:
     heartbeat_rate_hz: float = number(1.0, "Hz", 0.2, 10.0, "companion HEARTBEAT rate")
     position_rate_hz: float = number(50.0, "Hz", 1.0, 200.0, "GLOBAL_POSITION_INT stream rate")
     attitude_rate_hz: float = number(50.0, "Hz", 1.0, 200.0, "ATTITUDE stream rate")
-    status_rate_hz: float = number(2.0, "Hz", 0.2, 20.0, "SYS_STATUS, GPS, MISSION_CURRENT rate")
+    status_rate_hz: float = number(2.0, "Hz", 0.2, 20.0, "SYS_STATUS, MISSION_CURRENT rate")
+    # The companion's filter fuses every fix: ask for GPS_RAW_INT at the receiver's rate
+    # (u-blox M8/M9 on a Cube: 5 Hz, GPS_RATE_MS 200).
+    gps_rate_hz: float = number(5.0, "Hz", 0.2, 20.0, "GPS_RAW_INT rate (the receiver's fix rate)")
     ack_timeout_s: float = number(1.0, "s", 0.05, 10.0, "wait for a COMMAND_ACK before re-sending")
     max_attempts: int = integer(3, "", 1, 10, "sends of a request before giving up on it")
     reconnect_interval_s: float = number(2.0, "s", 0.1, 60.0, "wait between reconnect attempts")

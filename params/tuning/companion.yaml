@@ -4,7 +4,8 @@ link:
   heartbeat_rate_hz: 1.0  # [0.2, 10] Hz; companion HEARTBEAT rate
   position_rate_hz: 50.0  # [1, 200] Hz; GLOBAL_POSITION_INT stream rate
   attitude_rate_hz: 50.0  # [1, 200] Hz; ATTITUDE stream rate
-  status_rate_hz: 2.0  # [0.2, 20] Hz; SYS_STATUS, GPS, MISSION_CURRENT rate
+  status_rate_hz: 2.0  # [0.2, 20] Hz; SYS_STATUS, MISSION_CURRENT rate
+  gps_rate_hz: 5.0  # [0.2, 20] Hz; GPS_RAW_INT rate (the receiver's fix rate)
   ack_timeout_s: 1.0  # [0.05, 10] s; wait for a COMMAND_ACK before re-sending
   max_attempts: 3  # [1, 10]; sends of a request before giving up on it
   reconnect_interval_s: 2.0  # [0.1, 60] s; wait between reconnect attempts
