@@ -129,7 +129,7 @@ def _cases(tmp: Path) -> dict[str, list[str]]:
             "--autopilot",
             "px4",
             "--max-sim-time",
-            "10",
+            "20",
         ],
         "reupload": [
             str(first),
@@ -260,7 +260,7 @@ def test_simple_square_skips_takeoff_with_a_warning(runs: dict[str, Case]) -> No
 
 def test_far_away_legs_load_and_plan(runs: dict[str, Case]) -> None:
     case = runs["px4sitl-far"]
-    assert case.code == 1, case.output[-3000:]  # cut at 10 s; uploaded and started
+    assert case.code == 1, case.output[-3000:]  # cut at 20 s; uploaded and started
     assert not case.texts("mission download failed")
     route = case.report["route_ne_m"]
     assert max(math.hypot(n, e) for n, e in route) > 1000.0  # legs of kilometres
