@@ -22,8 +22,10 @@ lint: $(STAMP)
 	@$(BIN)/ruff format --check --quiet .
 	@$(BIN)/mypy --no-error-summary companion sitl_bridge
 
+# One worker per core; a test file stays on one worker (module fixtures such as the SITL
+# mission runs are built once). Every SITL test paces on simulated time, not the host's.
 test: lint
-	@$(BIN)/pytest -q
+	@$(BIN)/pytest -q -n auto --dist loadfile
 
 test-quick: lint
 	@$(BIN)/pytest -q -m "not sim"
