@@ -142,6 +142,8 @@ def _param_classes() -> dict[str, type]:
     from companion.estimation.params import EstimationParams
     from companion.guidance.params import GuidanceParams
     from companion.params.runtime import RuntimeParams
+    from companion.suspension.params import SuspensionParams
+    from companion.traction.params import TractionParams
 
     return {
         "sim/sim.yaml": SimParams,
@@ -152,6 +154,8 @@ def _param_classes() -> dict[str, type]:
         "tuning/guidance.yaml": GuidanceParams,
         "tuning/control.yaml": ControlParams,
         "tuning/estimation.yaml": EstimationParams,
+        "tuning/suspension.yaml": SuspensionParams,
+        "tuning/traction.yaml": TractionParams,
     }
 
 
