@@ -261,5 +261,10 @@ def test_a_wheel_torque_past_the_grip_tells_no_more_than_the_grip() -> None:
 
     at_grip, far_past = loads(1.0), loads(4.0)
     np.testing.assert_allclose(far_past, at_grip, atol=1e-9)
-    # Within the grip the torque is a measurement: half of it is not the same as all of it.
-    assert np.max(np.abs(loads(0.5) - at_grip)) > 0.0
+    # Within the grip the torque is a measurement: a tenth of it is not the same as all of it
+    # (from half the grip on, one wheel of the diagonal is already estimated off the ground).
+    assert np.max(np.abs(loads(0.1) - at_grip)) > 5.0
+    # Whatever the torques say, no wheel pulls on the ground and the weight is carried.
+    for scale in (0.1, 0.5, 1.0, 4.0):
+        assert np.all(loads(scale) >= 0.0)
+        assert float(np.sum(loads(scale))) == pytest.approx(float(np.sum(at_grip)), rel=1e-9)

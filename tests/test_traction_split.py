@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import math
 
+import numpy as np
 import pytest
 from test_suspension_poses import level_legs
 
@@ -64,14 +65,54 @@ def test_load_mode_splits_in_proportion_to_load() -> None:
 
 
 def test_min_share_keeps_a_light_wheel_turning() -> None:
+    params = dataclasses.replace(PARAMS, load_floor=0.0)
     loads = {w: (2.0 if w is Wheel.FRONT_LEFT else LOADS[w]) for w in Wheel}
-    _, out = _run(PARAMS, TractionInputs(Sides(5.0, 0.0), loads))
+    _, out = _run(params, TractionInputs(Sides(5.0, 0.0), loads))
     # Share clamped at min_share, but no more than μ N r of a 2 N load: the rest goes to the
     # rear wheel of the side.
     cap = PARAMS.friction_coefficient * 2.0 * R
     assert out.wheel_torque_nm[Wheel.FRONT_LEFT] == pytest.approx(cap)
     assert out.wheel_torque_nm[Wheel.REAR_LEFT] == pytest.approx(5.0 - cap)
     assert out.status.undelivered_nm["left"] == pytest.approx(0.0)
+
+
+def test_a_load_estimate_near_zero_is_floored_at_a_share_of_the_static_load() -> None:
+    # An estimate that dips to nothing on one wheel (or below: clipped to 0) must not hand the
+    # side's whole torque to the other wheel through the μ N r limit.
+    for dip in (2.0, 0.0, -40.0):
+        loads = {w: (dip if w is Wheel.FRONT_LEFT else LOADS[w]) for w in Wheel}
+        _, out = _run(PARAMS, TractionInputs(Sides(5.0, 0.0), loads))
+        floor_n = PARAMS.load_floor * sum(max(0.0, v) for v in loads.values()) / 4
+        w_rear = LOADS[Wheel.REAR_LEFT]
+        assert out.wheel_torque_nm[Wheel.FRONT_LEFT] == pytest.approx(
+            5.0 * floor_n / (floor_n + w_rear)
+        )
+        assert out.status.limit_nm[Wheel.FRONT_LEFT] == pytest.approx(
+            PARAMS.friction_coefficient * floor_n * R
+        )
+        assert out.wheel_torque_nm[Wheel.FRONT_LEFT] > 0.25 * 5.0 * LOADS[Wheel.FRONT_LEFT] / 250
+
+
+def test_the_share_follows_a_load_step_at_its_rate_limit() -> None:
+    # An estimate that jumps from one diagonal to the other moves the split gradually (a side
+    # demand the μ N r limits leave alone: 2 N m).
+    params = dataclasses.replace(PARAMS, load_time_constant_s=0.0)
+    even = {w: 125.0 for w in Wheel}
+    swung = {Wheel.REAR_LEFT: 60.0, Wheel.FRONT_LEFT: 190.0, Wheel.FRONT_RIGHT: 60.0,
+             Wheel.REAR_RIGHT: 190.0}  # fmt: skip
+    dt = 0.02
+    demand = Sides(2.0, 2.0)
+    state, out = step(TractionState(), TractionInputs(demand, even), params, VEHICLE, dt)
+    assert out.wheel_torque_nm[Wheel.FRONT_LEFT] == pytest.approx(1.0)
+    front = [out.wheel_torque_nm[Wheel.FRONT_LEFT]]
+    for _ in range(40):
+        state, out = step(state, TractionInputs(demand, swung), params, VEHICLE, dt)
+        front.append(out.wheel_torque_nm[Wheel.FRONT_LEFT])
+    steps = np.diff(front)
+    assert np.max(np.abs(steps)) == pytest.approx(2.0 * params.share_rate_max_per_s * dt)
+    # It gets there: the share of the swung loads, 190 / 250, and the right side's 60 / 250.
+    assert front[-1] == pytest.approx(2.0 * 190.0 / 250.0)
+    assert out.wheel_torque_nm[Wheel.FRONT_RIGHT] == pytest.approx(2.0 * 60.0 / 250.0)
 
 
 def test_no_wheel_gets_more_than_its_load_carries() -> None:

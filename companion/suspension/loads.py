@@ -17,6 +17,11 @@ hip torque last commanded, and the wheel torque (its contact's longitudinal forc
 each weighted by its uncertainty. The equal-compliance closure stays as a weak prior so the
 lateral forces, which no joint sees, remain determined.
 
+A wheel on the ground only presses on it: the balance is solved with every normal force
+n·f_i ≥ 0 (an active set, `solve`), so a measurement that is off (a wheel torque that goes into
+the wheel's spin-up, a hip's gearbox friction) can shift load between the diagonals but never
+make one negative, and Σ N stays the weight.
+
 The longitudinal contact force is not the drive force alone. On soil the normal pressure on
 the rim passes through the axle (Wong, Theory of Ground Vehicles, ch. 2), so its horizontal
 part, the compaction resistance R = −ρ N sign(v), brakes the wheel's travel but not its spin:
@@ -137,12 +142,37 @@ def estimate_loads(vehicle: VehicleParams, params: LoadParams, inputs: LoadInput
         a_mat[0:3, 3 * i : 3 * i + 3] = np.eye(3)
         a_mat[3:6, 3 * i : 3 * i + 3] = _skew(contacts[w] - com)
     b_vec = np.concatenate([mass * s, np.zeros(3)])
-    kkt_a = np.block([[np.zeros((12, 12)), a_mat.T], [a_mat, np.zeros((6, 6))]])
 
     def solve(hessian: np.ndarray, gradient: np.ndarray) -> np.ndarray:
-        kkt = kkt_a.copy()
-        kkt[:12, :12] = hessian
-        return np.linalg.solve(kkt, np.concatenate([gradient, b_vec]))[:12].reshape(4, 3)
+        """The least-squares contact forces under the balance, each wheel pressing (n·f ≥ 0).
+
+        A primal active set over the four inequalities: a wheel whose normal force comes out
+        negative is taken off the ground (its whole contact force zero: no friction without
+        load) and the balance solved again on the others, so Σ N stays the weight. Two wheels
+        off the ground would be a rover tipping, which no quasi-static estimate describes:
+        at most one is lifted, the rest is clipped and the total kept."""
+        lifted: list[int] = []
+        while True:
+            rows_eq = [a_mat]
+            for i in lifted:
+                zero = np.zeros((3, 12))
+                zero[:, 3 * i : 3 * i + 3] = np.eye(3)
+                rows_eq.append(zero)
+            c_mat = np.vstack(rows_eq)
+            d_vec = np.concatenate([b_vec, np.zeros(3 * len(lifted))])
+            k = c_mat.shape[0]
+            kkt = np.block([[hessian, c_mat.T], [c_mat, np.zeros((k, k))]])
+            f = np.linalg.solve(kkt, np.concatenate([gradient, d_vec]))[:12].reshape(4, 3)
+            normal = f @ n
+            worst = int(np.argmin(normal))
+            if normal[worst] >= 0.0:
+                return f
+            if lifted:
+                total = float(normal.sum())
+                clipped = np.maximum(normal, 0.0)
+                scale = total / float(clipped.sum()) if clipped.sum() > 0.0 else 0.0
+                return f + np.outer(clipped * scale - normal, n)
+            lifted.append(worst)
 
     # The closure alone (equal compliance) bounds what a wheel torque can say: a wheel driven
     # past μ N r spins up and pushes with about its grip (and its motor, at full duty, no

@@ -40,4 +40,10 @@ class TractionParams:
     load_time_constant_s: float = number(
         0.05, "s", 0.0, 5.0, "low-pass on the load estimate before it splits torque"
     )
+    load_floor: float = number(
+        0.4, "", 0.0, 1.0, "least load any wheel is taken to carry, over the static share (sum/4)"
+    )
+    share_rate_max_per_s: float = number(
+        1.5, "1/s", 0.0, 100.0, "fastest change of a side's front share; 0 means no limit"
+    )
     slip: SlipParams = section(SlipParams)

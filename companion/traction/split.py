@@ -9,7 +9,15 @@ spin. Two additions a rover on loose sand needs:
   a first-order factor so one noisy reading does not flick the torque across;
 - limits by load: no wheel is asked for more than μ·N·r (what its contact can transmit) nor
   more than its motor gives; what one wheel cannot take goes to the other wheel of the side,
-  and what neither can take is not commanded (the status says so).
+  and what neither can take is not commanded (the status says so);
+- robustness to the estimate: the load estimate is a model's answer, and at a manoeuvre's
+  hand-over (a pivot's side torques reversing while the wheels spin up) it can swing between
+  the diagonals within a tenth of a second. A wheel on the ground is never taken to carry less
+  than `load_floor` of the static share (Σ N / 4), so no estimate that dips hands a side's
+  whole torque to one wheel through the μ N r limit, and each side's front share moves at most
+  `share_rate_max_per_s`, so the split follows a load shift (a pivot's takes a second) but not
+  an estimate's jump. Traction control then only ever moves torque gradually between the two
+  wheels of a side; the hip feed-forward of the drive forces follows without a step.
 
 With `mode: equal` (traction control off) each wheel gets half its side's torque, within the
 motor limit only: the contract's equal split.
@@ -69,6 +77,7 @@ class TractionInputs:
 @dataclass(frozen=True)
 class TractionState:
     load_n: Mapping[Wheel, float] | None = None  # low-passed loads
+    front_share: Mapping[str, float] | None = None  # each side's last front share
     slip_factor: Mapping[Wheel, float] = field(default_factory=lambda: {w: 1.0 for w in Wheel})
 
 
@@ -127,11 +136,14 @@ def step(
 ) -> tuple[TractionState, TractionOutputs]:
     raw = {w: max(0.0, float(inputs.normal_load_n[w])) for w in Wheel}
     if state.load_n is None:
-        loads = raw
+        filtered = raw
     else:
-        loads = {
+        filtered = {
             w: _lowpass(state.load_n[w], raw[w], params.load_time_constant_s, dt_s) for w in Wheel
         }
+    # The floor: a fraction of the static share, Σ N / 4 (the estimate keeps Σ N = weight).
+    floor_n = params.load_floor * sum(filtered.values()) / len(Wheel)
+    loads = {w: max(floor_n, filtered[w]) for w in Wheel}
     radius = vehicle.wheel.radius_m
     motor_limit = wheel_torque_limit_nm(params, vehicle)
     demand = {"left": inputs.side_torque.left_nm, "right": inputs.side_torque.right_nm}
@@ -168,17 +180,23 @@ def step(
     share: dict[Wheel, float] = {}
     limit: dict[Wheel, float] = {}
     undelivered: dict[str, float] = {}
+    shares: dict[str, float] = {}
     for side, (rear, front) in SIDES.items():
         total = demand[side]
         if load_mode:
             w_rear, w_front = loads[rear] * factor[rear], loads[front] * factor[front]
             front_share = w_front / (w_rear + w_front) if w_rear + w_front > 0.0 else 0.5
             front_share = min(max(front_share, params.min_share), 1.0 - params.min_share)
+            if state.front_share is not None and params.share_rate_max_per_s > 0.0:
+                step_max = params.share_rate_max_per_s * max(0.0, dt_s)
+                last = state.front_share[side]
+                front_share = min(max(front_share, last - step_max), last + step_max)
             for w in (rear, front):
                 limit[w] = min(motor_limit, params.friction_coefficient * loads[w] * radius)
         else:
             front_share = 0.5
             limit[rear] = limit[front] = motor_limit
+        shares[side] = front_share
         want = {front: front_share * total, rear: (1.0 - front_share) * total}
         # What one wheel cannot carry goes to the other, up to its own limit.
         for a, b in ((front, rear), (rear, front)):
@@ -204,4 +222,5 @@ def step(
         slip_factor=dict(factor),
         undelivered_nm=undelivered,
     )
-    return TractionState(load_n=loads, slip_factor=factor), TractionOutputs(torque, status)
+    new_state = TractionState(load_n=filtered, front_share=shares, slip_factor=factor)
+    return new_state, TractionOutputs(torque, status)
