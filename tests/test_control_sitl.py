@@ -101,12 +101,6 @@ def test_speed_stays_within_the_competition_limit(run: Run) -> None:
     assert max(speed_mps) <= 0.52  # was 0.72 m/s after the pivot
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="the pivot-to-drive hand-over rocks the chassis to about 1.15 deg: the load estimate "
-    "goes negative on wheels 1 and 3 after the pivot and traction control puts the left side's "
-    "whole torque on wheel 2 (suspension and traction, issue 7)",
-)
 def test_attitude_bound_through_the_whole_run(run: Run) -> None:
     r = run.report
     assert isinstance(r["max_abs_roll_deg"], float) and r["max_abs_roll_deg"] <= 0.5
