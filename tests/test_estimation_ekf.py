@@ -324,6 +324,36 @@ def test_odometry_noise_grows_with_slip() -> None:
     assert sigmas[0.3] > 1.5 * sigmas[0.0]
 
 
+def _scale_after_standing(est: Estimator, seconds: float, seed: int) -> tuple[float, float]:
+    """Standing still with a noisy accelerometer (the speed estimate wanders by millimetres
+    per second); the odometry scale state and its σ after `seconds`."""
+    rng = np.random.default_rng(seed)
+    accel_sigma = 0.2  # m/s², about a Cube's accelerometer noise at 50 Hz with vibration
+    for k in range(round(seconds * RATE_HZ)):
+        t = k / RATE_HZ
+        est.fuse_attitude(AttitudeInput(t, 0.0, 0.0, 0.0))
+        est.predict(ImuInput(t, (rng.normal(0.0, accel_sigma), 0.0, -G_MPS2), (0.0, 0.0, 0.0)))
+        est.fuse_odometry(OdometryInput(t, 0.0, 0.0))
+        if k % GPS_EVERY == 0:
+            est.fuse_gps(fix(t, 0.0, 0.0))
+    status = est.status()
+    return status.odometry_scale_error, math.sqrt(status.covariance[S.ODO_SCALE][S.ODO_SCALE])
+
+
+def test_standing_still_leaves_the_odometry_scale_alone() -> None:
+    """h = v(1 + k) linearised at a small speed error moves k towards -1 at every update; the
+    filter must not learn a scale from wheels that do not turn (in SITL this walked k from 0
+    to -0.13 before the start, and the rover then ran 1.5 m past its goal)."""
+    prior = defaults(EstimationParams).health.init_odometry_scale_sigma
+    k, sigma = _scale_after_standing(Estimator(defaults(EstimationParams), HOME), 30.0, seed=4)
+    assert abs(k) < 0.01
+    assert sigma == pytest.approx(prior, rel=0.02)
+    # The same with the scale fused at any speed: the bilinear bias shows.
+    naive = Estimator(params(odometry={"scale_min_speed_mps": 0.0}), HOME)
+    k_naive, _ = _scale_after_standing(naive, 30.0, seed=4)
+    assert k_naive < -0.03
+
+
 def test_standing_still_learns_the_gyro_bias() -> None:
     est = Estimator(defaults(EstimationParams), HOME)
     rover = Rover(est, gyro_bias_radps=math.radians(0.3))

@@ -1,30 +1,25 @@
 """GPS / IMU / wheel-odometry navigation filter for the rover, on filterpy's EKF.
 
-Why an EKF and not a UKF: the model (`companion.estimation.model`) is nonlinear only through
-the heading rotation, whose Jacobian is closed-form and exact to first order over a 20 ms step;
-the EKF costs one 9×9 covariance product per IMU sample, a fraction of a UKF's 19 sigma
-points, which matters on a Raspberry Pi running the control loop beside it; and it is the
-structure ArduPilot's EKF3 and PX4's EKF2 use, so their gating and glitch logic carry over.
+Why an EKF and not a UKF: the model is nonlinear only through the heading rotation, whose
+Jacobian is closed-form; one covariance product per IMU sample costs a fraction of a UKF's
+21 sigma points on the Pi; and EKF3 and EKF2 are EKFs, so their gating carries over.
 
 Flow, all in the companion's clock:
 
 - `predict(imu)` propagates at IMU rate (gyro z for yaw, accelerometer x for speed, tilt from
   the autopilot's attitude) and keeps a short history of states.
-- `fuse_gps(gps)` aligns the delayed fix with the state it belongs to (the state
-  `gps.delay_s` before arrival, from the history; the innovation is formed there and the
-  correction applied now, and to the history, as EKF3's delayed fusion does in effect), then
-  gates position and velocity separately at `*_gate_sigma` before calling filterpy's
-  `update`, which commits at once (SPEC §13).
-- A fix that fails the gate is rejected; when fixes have failed for `glitch_timeout_s`, or the
-  innovation spread exceeds `glitch_radius_m`, the GPS is believed to have really moved on:
-  the position is reset to it with its covariance (EKF3's GLITCH_RAD / retry timeout logic).
-- `fuse_odometry(odo)` fuses the encoder speed corrected by the slip estimate, with a noise
-  that grows with slip; standing still it also fuses zero yaw rate to learn the gyro bias.
+- `fuse_gps(gps)` forms the delayed fix's innovation at the state `gps.delay_s` before arrival
+  (from the history) and applies the correction now and to the history, as EKF3's delayed
+  fusion does in effect; position and velocity are gated separately at `*_gate_sigma` before
+  filterpy's `update`. A fix that fails is rejected; after `glitch_timeout_s` of failures, or
+  an innovation spread above `glitch_radius_m`, the position is reset to the GPS with its
+  covariance (EKF3's GLITCH_RAD / retry timeout logic).
+- `fuse_odometry(odo)` fuses the slip-corrected encoder speed with a noise that grows with
+  slip and skid; standing still it also fuses zero yaw rate to learn the gyro bias.
 - `fuse_attitude(att)` takes the autopilot's tilt for the prediction and its yaw to
   initialise (or, with `heading.use: fuse`, as a measurement).
-- `status()` is the output record (one call per control tick); during an outage the horizontal
-  uncertainty grows and above `health.max_horizontal_sigma_m` the record says the position is
-  not fit to navigate, until it falls below `health.resume_horizontal_sigma_m`.
+- `status()`, once per tick: above `health.max_horizontal_sigma_m` the position is not fit
+  to navigate, until the uncertainty is below `health.resume_horizontal_sigma_m`.
 """
 
 from __future__ import annotations
@@ -34,10 +29,10 @@ import math
 from collections.abc import Callable
 
 import numpy as np
-from filterpy.kalman import ExtendedKalmanFilter
 
 from companion.estimation.history import StateHistory
 from companion.estimation.inputs import AttitudeInput, GpsInput, ImuInput, OdometryInput
+from companion.estimation.kalman import ProcessEkf, largest_sigma_m
 from companion.estimation.model import (
     DIM_X,
     ProcessInput,
@@ -69,32 +64,13 @@ log = logging.getLogger(__name__)
 _HISTORY_MARGIN_S = 0.5
 
 
-def _largest_sigma_m(p_ne: np.ndarray) -> float:
-    """1σ along the worst direction: √ of the larger eigenvalue of a 2×2 covariance."""
-    half_sum = 0.5 * (p_ne[0, 0] + p_ne[1, 1])
-    half_diff = 0.5 * (p_ne[0, 0] - p_ne[1, 1])
-    return math.sqrt(half_sum + math.hypot(half_diff, p_ne[0, 1]))
-
-
-class _ProcessEkf(ExtendedKalmanFilter):
-    """filterpy's EKF with the nonlinear state propagation supplied per step."""
-
-    def __init__(self, dim_x: int) -> None:
-        super().__init__(dim_x=dim_x, dim_z=2)
-        self.x: np.ndarray = np.zeros(dim_x)  # 1-D: filterpy's update keeps the shape
-        self.fx: Callable[[np.ndarray], np.ndarray] = lambda x: x
-
-    def predict_x(self, u: object = 0) -> None:
-        self.x = self.fx(self.x)
-
-
 class Estimator:
     """The navigation filter; one instance per run, fed in time order."""
 
     def __init__(self, params: EstimationParams, home: GeoPoint) -> None:
         self._p = params
         self._home = home
-        self._ekf = _ProcessEkf(DIM_X)
+        self._ekf = ProcessEkf(DIM_X)
         self._ekf.x = np.zeros(DIM_X)
         self._aligned = False
         self._t_s = 0.0
@@ -241,11 +217,17 @@ class Estimator:
             + p.turn_noise_gain * half_diff
         )
         x = self._ekf.x
+        H = odometry_jacobian(x)
+        if abs(wheel_mps) < p.scale_min_speed_mps:
+            # h = v·(1 + k) is bilinear: at v ≈ 0 it tells nothing of k, yet linearised at a
+            # speed error ε each update moves k by -P_kk·ε²/S, always towards smaller 1 + k:
+            # seconds of standing or pivoting walk k off by its prior. Slow: speed only.
+            H[0, S.ODO_SCALE] = 0.0
         self._fuse(
             "odometry",
             odo.t_s,
             np.array([wheel_mps * (1.0 - slip)]),  # v = rω(1 - s), SPEC §13
-            odometry_jacobian(x),
+            H,
             odometry_h(x),
             np.array([[sigma**2]]),
             p.gate_sigma,
@@ -269,7 +251,7 @@ class Estimator:
 
     def status(self) -> EstimatorStatus:
         x, P = self._ekf.x, self._ekf.P
-        horizontal = _largest_sigma_m(P[0:2, 0:2]) if self._aligned else 0.0
+        horizontal = largest_sigma_m(P[0:2, 0:2]) if self._aligned else 0.0
         gps_state = self._gps_state()
         # Hysteresis: once above the bound, fit again only below the lower resume bound, so
         # the hold does not flicker while the uncertainty hovers at the bound.
@@ -362,12 +344,8 @@ class Estimator:
         self._history.reset(t_s, x)
         self._aligned = True
         self._last_gps_pass_t_s = self._last_gps_used_t_s = t_s
-        log.info(
-            "aligned at %.2f s: N %.2f m, E %.2f m, yaw %.1f deg",
-            t_s,
-            *z_pos,
-            math.degrees(x[S.YAW]),
-        )
+        yaw_deg = math.degrees(x[S.YAW])
+        log.info("aligned at %.2f s: N %.2f m, E %.2f m, yaw %.1f deg", t_s, *z_pos, yaw_deg)
 
     def _fuse(
         self,

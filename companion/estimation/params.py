@@ -92,6 +92,9 @@ class OdometryParams:
         0.2, "", 0.0, 100.0, "extra noise per m/s of half the left-right speed difference (skid)"
     )
     gate_sigma: float = number(5.0, "sigma", 1.0, 100.0, "odometry innovation gate")
+    scale_min_speed_mps: float = number(
+        0.1, "m/s", 0.0, 5.0, "mean wheel speed below which odometry leaves the scale state alone"
+    )
     stationary_speed_mps: float = number(
         0.005, "m/s", 0.0, 0.5, "both sides slower than this: standing still, gyro bias fused"
     )

@@ -35,6 +35,7 @@ odometry:
   slip_noise_gain: 1.0  # [0, 100]; extra noise per unit of |slip ratio| × wheel speed
   turn_noise_gain: 0.2  # [0, 100]; extra noise per m/s of half the left-right speed difference (skid)
   gate_sigma: 5.0  # [1, 100] sigma; odometry innovation gate
+  scale_min_speed_mps: 0.1  # [0, 5] m/s; mean wheel speed below which odometry leaves the scale state alone
   stationary_speed_mps: 0.005  # [0, 0.5] m/s; both sides slower than this: standing still, gyro bias fused
   stationary_rate_noise: 0.002  # [1e-05, 1] rad/s; yaw-rate noise when standing still (vibration, wind)
 heading:
