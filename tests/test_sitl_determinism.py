@@ -141,7 +141,9 @@ def _prepare_vehicle(gcs: mavutil.mavfile) -> None:
     _wait(gcs, "COMMAND_ACK", 10.0, command=R.MAV_CMD_DO_SET_MODE, result=0)
 
 
-def _run(tmp: Path, seed: int, cpu: int | None = None) -> list[str]:
+def _run(
+    tmp: Path, seed: int, cpu: int | None = None, state_source: str = "truth", sim_s: float = SIM_S
+) -> list[str]:
     """One run (its processes on core `cpu` if given): the companion's run log, its header
     and a row per tick."""
     params = _params(tmp / "params")
@@ -170,14 +172,14 @@ def _run(tmp: Path, seed: int, cpu: int | None = None) -> list[str]:
                  "--autopilot", f"udpin:127.0.0.1:{companion_port}",
                  "--ports-file", str(ports), "--params", str(params),
                  "--log-dir", str(tmp / "logs"), "--state-dir", str(tmp / "state"),
-                 "--state-source", "truth"],
+                 "--state-source", state_source],
                 cwd=REPO, stdout=out, stderr=subprocess.STDOUT, env=env,
                 preexec_fn=_on_cpu(cpu),
             ))  # fmt: skip
         # The bridge at t_k has had the companion's answer to tick k-1: once it is past SIM_S,
         # every tick compared has run. The companion stops first, its motors stopped on the
         # bridge's ptys.
-        _wait_time(gcs, SIM_S + 0.1, procs)
+        _wait_time(gcs, sim_s + 0.1, procs)
     finally:
         for p in reversed(procs):
             _stop(p)
@@ -207,3 +209,27 @@ def test_a_seeded_run_is_the_same_on_a_loaded_host(tmp_path: Path) -> None:
     # Every tick in lockstep: the bridge never ran ahead of the companion (t_k = k T).
     times = [float(r.split(",")[column["t_s"]]) for r in loaded[1 : ticks + 1]]
     assert times == pytest.approx([0.02 * k for k in range(1, ticks + 1)], abs=1e-9)
+
+
+EKF_SIM_S = 3.0  # the filter aligned, GPS, heading and odometry fused, the start gate reached
+
+
+def test_a_seeded_run_on_the_companion_filter_is_the_same_on_a_loaded_host(
+    tmp_path: Path,
+) -> None:
+    """The same with the bridge's realistic sensors (sensors.yaml) and the companion's own
+    filter steering: every estimate is a function of the messages of the ticks up to it."""
+    quiet = _run(tmp_path / "quiet", seed=3, state_source="ekf", sim_s=EKF_SIM_S)
+    with _burners(BURNERS, LOADED_CPU):
+        loaded = _run(
+            tmp_path / "loaded", seed=3, cpu=LOADED_CPU, state_source="ekf", sim_s=EKF_SIM_S
+        )
+    header = quiet[0].split(",")
+    assert header == loaded[0].split(",")
+    ticks = round(EKF_SIM_S * 50)
+    assert len(quiet) > ticks and len(loaded) > ticks
+    column = {name: i for i, name in enumerate(header)}
+    norths = {r.split(",")[column["north_m"]] for r in quiet[1:ticks]}
+    assert len(norths) > ticks // 2  # the estimate moved with every tick's inputs
+    for k in range(1, ticks + 1):
+        assert quiet[k] == loaded[k], f"tick {k} differs:\n{quiet[k]}\n{loaded[k]}"
