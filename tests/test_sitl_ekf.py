@@ -7,6 +7,11 @@ is judged against the goal.
 
 The companion asks the autopilot for GPS_RAW_INT at the link's status rate (2 Hz by default),
 which throws away three fixes in five: the run sets it to the receiver's 5 Hz.
+
+The bound is tight against the receiver's slowly drifting error, which no GPS-only filter can
+tell from position: reconstructed from the bridge's seeded GPS stream (it matches the fixes to
+5 mm), it is 0.13 m at the goal for seed 1 (0.27 m at the start), 0.23 m for seed 2 and 0.30 m
+for seed 3; the filter's own error (the white noise it has not averaged out) comes on top.
 """
 
 from __future__ import annotations
