@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 import random
 
 import pytest
@@ -154,12 +155,92 @@ def test_speed_setpoint_ramps_at_the_acceleration_limit() -> None:
     a = CP.limits.accel_mps2
     assert a > 0.0
     ctrl = MotionController(CP, VEHICLE)
+    measured = 0.0
     for k in range(1, 80):
-        out = ctrl.update(inp(0.5, 0.0, 0.0, 0.0), DT)
+        out = ctrl.update(inp(0.5, 0.0, measured, 0.0), DT)
         assert out.speed_cmd_mps == pytest.approx(min(0.5, a * k * DT), abs=1e-12)
+        measured = out.speed_cmd_mps  # a rover that keeps up with its ramp
     # a fresh controller taking over a rolling rover starts from its speed: no step down
     fresh = MotionController(CP, VEHICLE).update(inp(0.5, 0.0, 0.45, 0.0), DT)
     assert fresh.speed_cmd_mps == pytest.approx(0.45 + a * DT)
     # a stop is not delayed by the ramp when decel_mps2 = 0
     assert CP.limits.decel_mps2 == 0.0
     assert ctrl.update(inp(0.0, 0.0, 0.5, 0.0), DT).speed_cmd_mps == 0.0
+
+
+def test_speed_setpoint_never_leads_the_rover_by_more_than_the_bound() -> None:
+    lead = CP.limits.speed_lead_mps
+    assert 0.0 < lead < 0.5 - 0.2
+    ctrl = MotionController(CP, VEHICLE)
+    for _ in range(100):  # a rover held at 0.2 m/s (the turn-in takes its thrust)
+        out = ctrl.update(inp(0.5, 0.0, 0.2, 0.0), DT)
+        assert out.speed_cmd_mps <= 0.2 + lead + 1e-12
+    assert out.speed_cmd_mps == pytest.approx(0.2 + lead)
+    # rolling backwards counts as at rest: the bound does not pull the setpoint below zero
+    back = MotionController(CP, VEHICLE)
+    for _ in range(50):
+        out = back.update(inp(0.5, 0.0, -0.05, 0.0), DT)
+        assert 0.0 <= out.speed_cmd_mps <= lead + 1e-12
+
+
+def _drive_after_a_turn_in(params: ControlParams) -> list[float]:
+    """Closed loop on a longitudinal rover: thrust from the side torques, rolling resistance,
+    and for the first 2.5 s the extra drag of a turn-in after a pivot (the sliding wheels
+    take most of the thrust); the effective mass includes the motors' back-EMF lag (the
+    PyBullet rover answers a throttle step as a ~200 kg body). Returns the speed trace."""
+    mass_kg, rolling_n, turn_drag_n = 200.0, 29.0, 120.0
+    radius_m = VEHICLE.wheel.radius_m
+    ctrl = MotionController(params, VEHICLE)
+    v, trace = 0.0, []
+    for k in range(int(12.0 / DT)):
+        out = ctrl.update(inp(0.5, 0.0, v, 0.0), DT)
+        thrust_n = (out.torques.left_nm + out.torques.right_nm) / radius_m
+        drag_n = rolling_n * math.tanh(v / 0.01) + (turn_drag_n if k * DT < 2.5 else 0.0)
+        v += (thrust_n - drag_n) / mass_kg * DT
+        trace.append(v)
+    return trace
+
+
+def test_no_speed_overshoot_when_the_rover_lags_its_ramp() -> None:
+    # The PyBullet thesis run passed 0.64 m/s after its pivot: the ramp ran ahead of a rover
+    # held back by the turn-in and the error wound the speed integrator up.
+    trace = _drive_after_a_turn_in(CP)
+    assert max(trace) <= 0.52
+    assert trace[-1] == pytest.approx(0.5, abs=0.02)  # and it still gets to the cruise speed
+    # the same loop with the ramp's lead unbounded and the integrator free overshoots
+    free = dataclasses.replace(CP, limits=dataclasses.replace(CP.limits, speed_lead_mps=2.0))
+    assert max(_drive_after_a_turn_in(free)) > max(trace)
+
+
+def test_speed_integrator_still_finds_a_real_deficit() -> None:
+    # A rover that does not gain speed (a slope, soft sand) must get the integral's help,
+    # even while the ramp's lead bound holds the setpoint.
+    ctrl = MotionController(CP, VEHICLE)
+    for _ in range(20):
+        ctrl.update(inp(0.5, 0.0, 0.2, 0.0), DT)
+    before = ctrl.state.speed.integrator
+    for _ in range(100):
+        out = ctrl.update(inp(0.5, 0.0, 0.2, 0.0), DT)
+    assert ctrl.state.speed.integrator > before + 5.0
+    assert out.speed_pid.i == ctrl.state.speed.integrator
+
+
+def test_speed_integrator_held_while_the_rover_speeds_up_behind_the_ramp() -> None:
+    ctrl = MotionController(CP, VEHICLE)
+    v = 0.0
+    for _ in range(100):  # accelerating at 0.1 m/s^2, a fifth of the ramp
+        ctrl.update(inp(0.5, 0.0, v, 0.0), DT)
+        v += 0.1 * DT
+    assert v < 0.5 - CP.limits.speed_lead_mps  # the setpoint was held all along
+    # only the first ticks, before the measured acceleration is known, integrate (free, the
+    # lead's error would have wound it to ki * lead * 2 s = 20 us)
+    assert ctrl.state.speed.integrator < 0.01 * CP.speed.move.ki_us_per_m * 0.1 * 2.0
+
+
+def test_pivot_speed_integral_is_not_carried_into_the_drive() -> None:
+    ctrl = MotionController(CP, VEHICLE)
+    for _ in range(100):  # the pivot drifts backwards; ROTATE's speed loop integrates
+        ctrl.update(inp(0.0, -0.4, -0.04, -0.4, Manoeuvre.ROTATE), DT)
+    assert ctrl.state.speed.integrator > 5.0
+    ctrl.update(inp(0.4, -0.4, 0.0, -0.4, Manoeuvre.MOVE), DT)
+    assert abs(ctrl.state.speed.integrator) < 1.0

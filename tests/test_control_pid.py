@@ -125,3 +125,15 @@ def test_equal_limits_hold_the_output_and_the_integrator() -> None:
         st, out = pid_step(st, 4.0, 0.0, held, DT)
         assert out.output == 0.0 and out.saturated
     assert st.integrator == 0.0
+
+
+def test_held_integrator_unwinds_but_does_not_grow() -> None:
+    st, _ = pid_step(PidState(), 1.0, 0.0, BASE, DT)
+    grown = st.integrator
+    assert grown > 0.0
+    held, out = pid_step(st, 1.0, 0.0, BASE, DT, hold_integrator=True)
+    assert held.integrator == grown and out.i == grown  # the error pushes up: held
+    back, _ = pid_step(st, -1.0, 0.0, BASE, DT, hold_integrator=True)
+    assert 0.0 <= back.integrator < grown  # towards zero it still moves
+    crossing, _ = pid_step(st, -3.0, 0.0, BASE, DT, hold_integrator=True)
+    assert crossing.integrator == 0.0  # but not past it

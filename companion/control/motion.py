@@ -134,17 +134,29 @@ def yaw_rate_pid_config(params: ControlParams, manoeuvre: Manoeuvre) -> PidConfi
 
 def _ramp(
     last_mps: float | None, target_mps: float, measured_mps: float, lim: LimitParams, dt_s: float
-) -> float:
-    """The speed setpoint moved towards the command at most at the accel/decel limit."""
+) -> tuple[float, bool]:
+    """The speed setpoint moved towards the command at most at the accel/decel limit (no ramp
+    when that limit is 0), and while speeding up never more than `speed_lead_mps` ahead of the
+    measured speed. Returns the setpoint and whether a limit holds it short of the command."""
     if last_mps is None:
         # A fresh ramp starts where the rover is, so taking over a rolling rover is bumpless.
         last_mps = max(-lim.max_speed_mps, min(lim.max_speed_mps, measured_mps))
+    if target_mps * last_mps < 0.0 and lim.decel_mps2 <= 0.0:
+        # A reversal without a decel limit: the stop is immediate, the rest is speeding up.
+        last_mps = 0.0
     speeding_up = abs(target_mps) > abs(last_mps) and target_mps * last_mps >= 0.0
     rate = lim.accel_mps2 if speeding_up else lim.decel_mps2
     if rate <= 0.0:
-        return target_mps
+        return target_mps, False
     step_max = rate * dt_s
-    return max(last_mps - step_max, min(last_mps + step_max, target_mps))
+    value = max(last_mps - step_max, min(last_mps + step_max, target_mps))
+    if speeding_up:
+        # Lead bound about the measured speed in the direction of travel (a rover rolling
+        # the other way counts as at rest: the bound never pulls the setpoint across zero).
+        sign = 1.0 if target_mps >= 0.0 else -1.0
+        ahead = max(0.0, sign * measured_mps) + lim.speed_lead_mps
+        value = sign * min(sign * value, ahead)
+    return value, value != target_mps
 
 
 def _narrowed(config: PidConfig, share: float) -> PidConfig:
@@ -163,18 +175,27 @@ def _loops(
     yaw_cfg: PidConfig,
     params: ControlParams,
     dt_s: float,
+    ramp_held: bool,
 ) -> tuple[PidState, PidOutput, PidState, PidOutput, tuple[bool, bool]]:
     """Both PIDs, the mixer's winner first: the loser's output is limited to what the mixer
     leaves it (`skid.headroom`), so its integrator cannot wind up while its share is taken
     (the speed integrator during a pivot's full steering would otherwise overshoot the cruise
-    speed once the turn lets go). Returns whether each loop was held by that headroom."""
+    speed once the turn lets go). Returns whether each loop was held by that headroom.
+
+    Conditional integration: while the ramp holds the speed setpoint short of the command and
+    the rover is still speeding up towards it, the speed error is the lag of a plant that is
+    accelerating, not a steady deficit of thrust, and the speed integrator is held (it may
+    unwind, not grow). Once the rover stops gaining speed (a slope, soft sand) it integrates
+    again, so a real deficit is still found. Without this the turn-in after a pivot wound it
+    up by 30 us and the rover overshot the cruise speed by 0.14 m/s."""
     half = params.mixer.half_range_pwm_us
     priority = params.mixer.steering_priority
+    hold = ramp_held and speed_state.slope * v_cmd > 0.0
     if priority >= 0.5:
         yaw_state, yaw_out = pid_step(yaw_state, w_cmd, inputs.yaw_rate_radps, yaw_cfg, dt_s)
         share, _ = headroom(yaw_out.output / half, 0.0, priority)
         speed_state, speed_out = pid_step(
-            speed_state, v_cmd, inputs.speed_mps, _narrowed(speed_cfg, share), dt_s
+            speed_state, v_cmd, inputs.speed_mps, _narrowed(speed_cfg, share), dt_s, hold
         )
         return (
             speed_state,
@@ -183,7 +204,7 @@ def _loops(
             yaw_out,
             (share < 1.0 and speed_out.saturated, False),
         )
-    speed_state, speed_out = pid_step(speed_state, v_cmd, inputs.speed_mps, speed_cfg, dt_s)
+    speed_state, speed_out = pid_step(speed_state, v_cmd, inputs.speed_mps, speed_cfg, dt_s, hold)
     _, share = headroom(0.0, speed_out.output / half, priority)
     yaw_state, yaw_out = pid_step(
         yaw_state, w_cmd, inputs.yaw_rate_radps, _narrowed(yaw_cfg, share), dt_s
@@ -203,7 +224,7 @@ def step(
             raise ValueError(f"motion step: {name} = {getattr(inputs, name)} is not finite")
     lim = params.limits
     v_cmd = max(-lim.max_speed_mps, min(lim.max_speed_mps, inputs.speed_cmd_mps))
-    ramp = _ramp(state.speed_ramp_mps, v_cmd, inputs.speed_mps, lim, dt_s)
+    ramp, ramp_held = _ramp(state.speed_ramp_mps, v_cmd, inputs.speed_mps, lim, dt_s)
     v_cmd = ramp
     w_cmd = max(-lim.max_yaw_rate_radps, min(lim.max_yaw_rate_radps, inputs.yaw_rate_cmd_radps))
     v_cmd, w_cmd = limit_to_wheel_speed(v_cmd, w_cmd, geometry.half_track_m, lim.max_side_speed_mps)
@@ -221,6 +242,12 @@ def step(
         # Gain scheduling without a bump: the new gains continue from the last output.
         speed_state = transfer(speed_state, speed_cfg)
         yaw_state = transfer(yaw_state, yaw_cfg)
+        if state.manoeuvre is Manoeuvre.ROTATE:
+            # The pivot's speed integral held the rover on the spot against the drift its
+            # turning resistance gives a pivot (~20 us); that ends with the pivot, and carried
+            # into the drive it overshot the cruise speed (0.56 m/s for 0.5). The setpoint and
+            # its feed-forward step up at this same tick, so the output bump is absorbed.
+            speed_state = replace(speed_state, integrator=0.0)
     released = (
         inputs.manoeuvre is Manoeuvre.STOP
         and abs(inputs.speed_mps) < lim.stopped_speed_mps
@@ -236,7 +263,16 @@ def step(
         held = (False, False)
     else:
         speed_state, speed_out, yaw_state, yaw_out, held = _loops(
-            speed_state, yaw_state, v_cmd, w_cmd, inputs, speed_cfg, yaw_cfg, params, dt_s
+            speed_state,
+            yaw_state,
+            v_cmd,
+            w_cmd,
+            inputs,
+            speed_cfg,
+            yaw_cfg,
+            params,
+            dt_s,
+            ramp_held,
         )
 
     mixer = params.mixer

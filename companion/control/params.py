@@ -93,6 +93,14 @@ class LimitParams:
     decel_mps2: float = number(
         1.0, "m/s^2", 0.0, 10.0, "speed setpoint ramp while slowing down (0 = none)"
     )
+    # The ramp is also kept within this lead of the measured speed (PX4 re-seeds its speed slew
+    # from the vehicle when that is nearer): a rover that cannot follow the ramp (the turn-in
+    # after a pivot takes its thrust) is not left behind a setpoint whose error winds up the
+    # integrator; while the ramp holds the setpoint and the rover still speeds up towards it,
+    # the speed integrator is held too (`motion._loops`).
+    speed_lead_mps: float = number(
+        0.1, "m/s", 0.01, 2.0, "largest lead of the ramped speed setpoint over the measured speed"
+    )
     max_yaw_rate_radps: float = number(90.0, "deg/s", 1.0, 360.0, "commanded yaw rate clamp")
     max_side_speed_mps: float = number(
         0.7, "m/s", 0.05, 5.0, "largest wheel ground speed a command may ask for"

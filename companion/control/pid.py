@@ -9,6 +9,8 @@
 
 - integral with anti-windup by clamping: the integrator never winds past the point where the
   output reaches its limit in the direction the error pushes, and is bounded by its own limit;
+  a caller may also hold it (`hold_integrator`): it then only shrinks towards zero, never
+  grows, as ArduPilot's PID `limit` flag lets the I term shrink but not grow;
 - derivative on the measurement (−Kd·dy/dt), so a setpoint step gives no kick, through a
   first-order low-pass filter (discretised exactly: α = 1 − exp(−2π f_c dt));
 - output limits and a slew limit on the output (per second);
@@ -91,7 +93,12 @@ def feed_forward(config: PidConfig, setpoint: float) -> float:
 
 
 def pid_step(
-    state: PidState, setpoint: float, measurement: float, config: PidConfig, dt_s: float
+    state: PidState,
+    setpoint: float,
+    measurement: float,
+    config: PidConfig,
+    dt_s: float,
+    hold_integrator: bool = False,
 ) -> tuple[PidState, PidOutput]:
     if not dt_s > 0.0:
         raise ValueError(f"PID step: dt_s must be positive, got {dt_s}")
@@ -132,6 +139,12 @@ def pid_step(
         candidate = min(candidate, max(integrator, hi - rest))
     elif error < 0.0 and rest + candidate < lo:
         candidate = max(candidate, min(integrator, lo - rest))
+    if hold_integrator:
+        # Held by the caller (conditional integration): it may shrink towards zero, not grow.
+        if candidate * integrator < 0.0:
+            candidate = 0.0
+        elif abs(candidate) > abs(integrator):
+            candidate = integrator
     integrator = candidate
     raw_out = ff + p + integrator + d
     out = _clip(raw_out, lo, hi)

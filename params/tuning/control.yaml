@@ -12,10 +12,13 @@
 # relay limit cycle (+-6 deg/s at 2.5 s, L1 commands amplified three times). Rolling, the yaw
 # loop has a proportional feed-forward instead (as ArduPilot's ATC_STR_RAT_FF), below the
 # PyBullet rover's 160 us per rad/s so it never over-steers on its own.
-# Speed: the setpoint ramps up at accel (ArduPilot ATC_ACCEL_MAX) and the speed loop's output is
-# limited to what the mixer leaves beside the steering, so neither the step after a pivot nor
-# the pivot itself winds the speed integrator (it overshot to 0.72 m/s); MOVE's speed ki is low
-# because rolling needs only the rolling-resistance feed-forward.
+# Speed: the setpoint ramps up at accel (ArduPilot ATC_ACCEL_MAX) but never more than
+# speed_lead ahead of the measured speed, the speed integrator is held while the rover speeds up
+# behind that held ramp, ROTATE's speed integral (the pivot's drift) is not carried into the
+# drive, and the loop's output is limited to what the mixer leaves beside the steering: the
+# turn-in after a pivot, which takes most of the thrust, wound the integrator up and the rover
+# overshot to 0.64 m/s (0.51 now). MOVE's speed ki is low because rolling needs only the
+# rolling-resistance feed-forward; its kp 400 brakes the end of the turn-in's approach.
 # Gains per manoeuvre (gain scheduling): ROTATE and STOP brake harder (speed kp), APPROACH adds
 # a little yaw-rate D to damp the swing as L1 shrinks onto the final point (thesis §4.1).
 # stopped_speed must exceed guidance approach_min_speed so STOP lets go on arrival.
@@ -31,7 +34,7 @@ speed:
     ff_us_per_mps: 5.0  # [0, 10000] us/(m/s); feed-forward on the setpoint
     ff_static_us: 18.0  # [0, 500] us; Coulomb feed-forward (rolling resistance)
   move:
-    kp_us_per_mps: 300.0  # [0, 100000] us/(m/s); proportional
+    kp_us_per_mps: 400.0  # [0, 100000] us/(m/s); proportional
     ki_us_per_m: 100.0  # [0, 100000] us/m; integral (per m/s of error per s)
     kd_us_s2_per_m: 0.0  # [0, 10000] us s^2/m; derivative on measured speed
     ff_us_per_mps: 5.0  # [0, 10000] us/(m/s); feed-forward on the setpoint
@@ -86,6 +89,7 @@ limits:
   max_speed_mps: 0.5  # [0.01, 2] m/s; commanded speed clamp (competition)
   accel_mps2: 0.5  # [0, 10] m/s^2; speed setpoint ramp while speeding up (0 = none)
   decel_mps2: 0.0  # [0, 10] m/s^2; speed setpoint ramp while slowing down (0 = none)
+  speed_lead_mps: 0.1  # [0.01, 2] m/s; largest lead of the ramped speed setpoint over the measured speed
   max_yaw_rate_degps: 90.0  # [1, 360] deg/s; commanded yaw rate clamp
   max_side_speed_mps: 0.7  # [0.05, 5] m/s; largest wheel ground speed a command may ask for
   icr_x_m: 0.0  # [-1, 1] m; commanded x_ICR from the CoM (Caracciolo)
