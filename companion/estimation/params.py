@@ -89,7 +89,7 @@ class OdometryParams:
         1.0, "", 0.0, 100.0, "extra noise per unit of |slip ratio| × wheel speed"
     )
     turn_noise_gain: float = number(
-        0.2, "", 0.0, 100.0, "extra noise per m/s of half the left-right speed difference (skid)"
+        1.0, "", 0.0, 100.0, "extra noise per m/s of half the left-right speed difference (skid)"
     )
     gate_sigma: float = number(5.0, "sigma", 1.0, 100.0, "odometry innovation gate")
     scale_min_speed_mps: float = number(

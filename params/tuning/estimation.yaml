@@ -7,6 +7,10 @@
 # The sideways slide is small driving straight and grows with the yaw rate (measured on the
 # PyBullet chassis: 1.5 cm over 20 s straight). The autopilot's yaw is fused with its slow error
 # as a state (heading.noise_deg, bias_time_constant_s), every heading.interval_s.
+# A turn's scrub error of the odometry holds for the whole turn, yet it is fused at every tick
+# as if white: turn_noise_gain 1.0 (not the 0.2 a single sample's spread suggests) keeps 50
+# samples a second from outvoting the GPS velocity (PyBullet: the wheels' mean read 0.09 m/s
+# for 0.14 m/s in the final turn of the thesis scenario, 0.1 m of the error at the goal).
 process:
   gyro_noise: 0.002  # [1e-06, 1] rad/s/sqrt(Hz); yaw-rate noise: gyro noise plus tilt and vibration
   accel_noise: 0.05  # [1e-05, 10] m/s^2/sqrt(Hz); forward acceleration noise, unmodelled terms included
@@ -33,7 +37,7 @@ gps:
 odometry:
   speed_noise_mps: 0.02  # [0.001, 5] m/s; forward-speed noise of the wheel encoders at no slip
   slip_noise_gain: 1.0  # [0, 100]; extra noise per unit of |slip ratio| × wheel speed
-  turn_noise_gain: 0.2  # [0, 100]; extra noise per m/s of half the left-right speed difference (skid)
+  turn_noise_gain: 1.0  # [0, 100]; extra noise per m/s of half the left-right speed difference (skid)
   gate_sigma: 5.0  # [1, 100] sigma; odometry innovation gate
   scale_min_speed_mps: 0.1  # [0, 5] m/s; mean wheel speed below which odometry leaves the scale state alone
   stationary_speed_mps: 0.005  # [0, 0.5] m/s; both sides slower than this: standing still, gyro bias fused
