@@ -11,10 +11,11 @@
 # (viscous-like near zero yaw rate), so a switched 113 us across +-3 deg/s made the straight a
 # relay limit cycle (+-6 deg/s at 2.5 s, L1 commands amplified three times). Rolling, the yaw
 # loop has a proportional feed-forward instead (as ArduPilot's ATC_STR_RAT_FF), below the
-# PyBullet rover's 160 us per rad/s so it never over-steers on its own. MOVE's yaw ki is half
+# PyBullet rover's 160 us per rad/s so it never over-steers on its own. MOVE's yaw ki is below
 # the pivot's: the rolling turn-in lags its falling yaw-rate command, and at 1000 us/rad the
 # integral that gathered there (+20 us) swung the rover past the line, so the straight's yaw
-# rate still hunted 1.1-1.4 deg/s five seconds on (0.6 deg/s at 500).
+# rate still hunted 1.1-1.4 deg/s five seconds on (0.8 at 600, 0.6 at 500); lower still costs
+# the planar 20 m square's cross-track RMS (0.035 m at 1000, 0.043 at 600, 0.046 at 500).
 # Speed: the setpoint ramps up at accel (ArduPilot ATC_ACCEL_MAX) but never more than
 # speed_lead ahead of the measured speed, the speed integrator is held while the rover speeds up
 # behind that held ramp, ROTATE's speed integral (the pivot's drift) is not carried into the
@@ -67,7 +68,7 @@ yaw_rate:
     ff_static_us: 131.0  # [0, 500] us; Coulomb feed-forward (lateral sliding)
   move:
     kp_us_per_radps: 300.0  # [0, 100000] us/(rad/s); proportional
-    ki_us_per_rad: 500.0  # [0, 100000] us/rad; integral (per rad/s of error per s)
+    ki_us_per_rad: 600.0  # [0, 100000] us/rad; integral (per rad/s of error per s)
     kd_us_s2_per_rad: 0.0  # [0, 10000] us s^2/rad; derivative on measured rate
     ff_us_per_radps: 100.0  # [0, 10000] us/(rad/s); feed-forward on the setpoint
     ff_static_us: 0.0  # [0, 500] us; Coulomb feed-forward (lateral sliding)
