@@ -4,10 +4,11 @@
     tools/sitl_mission.py missions/thesis_goal.plan --physics pybullet --json report.json
     tools/sitl_mission.py route.waypoints --autopilot px4 --sensors perfect --state-source truth
 
-Starts the SITL bridge (`sitl_bridge.cli`) and the companion (`companion.cli`) as separate
-processes, uploads the file as a ground station would (`tools/upload_mission.py`, MAVSDK),
-arms, lets the rover settle (`armed_settle_s` of simulated time), switches to AUTO, waits for the
-companion's "Mission complete", drives on a moment so the rover comes to rest, and stops
+Starts the SITL bridge (`sitl_bridge.cli`), uploads the file as a ground station would
+(`tools/upload_mission.py`, MAVSDK) and arms while the lockstep bridge holds simulated time at its
+first tick, then starts the companion (`companion.cli`) as a separate process, lets the rover
+settle (`armed_settle_s` of simulated time), switches to AUTO, waits for the companion's
+"Mission complete", drives on a moment so the rover comes to rest, and stops
 everything (also on Ctrl-C or SIGTERM). The run directory holds the parameters the run used
 (`params/`, with the options applied), the children's logs, the GCS tlog, the truth the ground
 station heard (`truth.csv`), the companion's run log and the report. Exit status: 0 the mission
@@ -157,7 +158,6 @@ def run(opts: RunOptions) -> RunResult:
         procs.start("bridge", bridge_argv(opts, plan, ports, run_dir, heightfield))
         ports_file = run_dir / "ports.json"
         _wait(clock, "ports file", rp.connect_timeout_s, ports_file.exists, procs, gcs)
-        procs.start("companion", companion_argv(opts, ports[1], run_dir))
         _wait(clock, "HEARTBEAT", rp.connect_timeout_s, lambda: heard.flavour, procs, gcs)
         for msg_id, rate in (
             (MSG_LOCAL_POSITION_NED, rp.truth_rate_hz),
@@ -169,6 +169,9 @@ def run(opts: RunOptions) -> RunResult:
             gcs.set_stream(msg_id, rate)
         upload_t_s = _upload(gcs, procs, opts.mission, rp)
         _command(clock, gcs, rp, "arming", gcs.arm, lambda: heard.armed, procs)
+        # In lockstep the bridge has held simulated time at t_1 so far: the upload and the
+        # arming land there in every run, and time runs from the companion's first answer.
+        procs.start("companion", companion_argv(opts, ports[1], run_dir))
         armed_t_s = heard.t_s
         _wait(
             clock,

@@ -165,6 +165,10 @@ def bridge_argv(
     home = plan.home or DEFAULT_HOME
     argv = [python(), "-m", "sitl_bridge.cli", "--autopilot", opts.autopilot]
     argv += ["--physics", opts.physics, "--clock", "realtime" if opts.realtime else "lockstep"]
+    if not opts.realtime:
+        # Simulated time stands at the first tick until the companion answers: the ground
+        # station uploads and arms at t_1 whatever the host's speed (a repeatable run).
+        argv += ["--lockstep-start", "hold"]
     argv += ["--gcs", f"udpout:127.0.0.1:{ports[0]}", "--companion", f"udpout:127.0.0.1:{ports[1]}"]
     argv += ["--ports-file", str(run_dir / "ports.json"), "--params-dir", str(run_dir / "params")]
     argv += ["--home", f"{home.lat_deg},{home.lon_deg},{home.alt_m}"]
