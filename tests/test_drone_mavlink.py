@@ -150,7 +150,8 @@ def test_arducopter_guided_takeoff_targets_land_and_disarm(drone: Gcs) -> None:
     assert drone.command(21) == 0  # NAV_LAND
     assert drone.mode() == 9 or drone.pump(lambda: drone.mode() == 9, 2.0)
     assert drone.pump(lambda: not drone.armed(), 40.0)
-    assert drone.rel_alt_m == pytest.approx(0.0, abs=0.05)  # landed: within landed_alt_m
+    # Landed: within landed_alt_m (the disarm's HEARTBEAT may come before the next position).
+    assert abs(drone.rel_alt_m) <= 0.05 or drone.pump(lambda: abs(drone.rel_alt_m) <= 0.05, 2.0)
     assert drone.last["EXTENDED_SYS_STATE"].landed_state == 1 or drone.pump(
         lambda: drone.last["EXTENDED_SYS_STATE"].landed_state == 1, 2.0
     )

@@ -307,7 +307,11 @@ def test_interrupted_run_leaves_no_process_behind(tmp_path: Path, sig: signal.Si
         while time.monotonic() < deadline and not (run_dir / "upload-1.log").exists():
             assert runner.poll() is None, runner.communicate()[0].decode()
             time.sleep(0.1)
-        children = [p for p in _processes_mentioning(str(run_dir)) if p != runner.pid]
+        # The companion starts once the rover is armed, after the upload.
+        children: list[int] = []
+        while time.monotonic() < deadline and len(children) < 2:
+            children = [p for p in _processes_mentioning(str(run_dir)) if p != runner.pid]
+            time.sleep(0.1)
         assert len(children) >= 2, "bridge and companion should be running"
         runner.send_signal(sig)
         out, _ = runner.communicate(timeout=60)
