@@ -6,8 +6,6 @@ is counted by running the checks."""
 from __future__ import annotations
 
 import os
-import signal
-import subprocess
 import sys
 import time
 from collections.abc import Iterator
@@ -18,7 +16,7 @@ os.environ.setdefault("MAVLINK20", "1")
 import pytest
 from pymavlink import mavutil
 from pymavlink.dialects.v20 import ardupilotmega as mav
-from test_sitl_support import HOME, REPO, free_udp_port
+from test_sitl_support import HOME, REPO, free_udp_port, start_bridge, stop_bridge
 
 sys.path.insert(0, str(REPO / "tools"))
 import reliability
@@ -67,27 +65,7 @@ def test_summary_is_counted_by_running_the_checks() -> None:
 def bridge_gcs(tmp_path: Path) -> Iterator[mavutil.mavfile]:
     gcs = free_udp_port()
     log = tmp_path / "bridge.log"
-    with log.open("wb") as out:
-        process = subprocess.Popen(
-            [
-                sys.executable,
-                "-m",
-                "sitl_bridge.cli",
-                "--physics",
-                "planar",
-                "--clock",
-                "realtime",
-                "--gcs",
-                f"udpout:127.0.0.1:{gcs}",
-                "--companion",
-                f"udpout:127.0.0.1:{free_udp_port()}",
-                "--home",
-                ",".join(str(v) for v in HOME),
-            ],
-            cwd=REPO,
-            stdout=out,
-            stderr=subprocess.STDOUT,
-        )
+    process = start_bridge(log, gcs, "--home", ",".join(str(v) for v in HOME))
     conn = mavutil.mavlink_connection(
         f"udpin:127.0.0.1:{gcs}", source_system=255, source_component=190
     )
@@ -97,13 +75,7 @@ def bridge_gcs(tmp_path: Path) -> Iterator[mavutil.mavfile]:
         yield conn
     finally:
         conn.close()
-        process.send_signal(signal.SIGINT)
-        try:
-            process.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            process.kill()
-            process.wait()
-        assert "Traceback" not in log.read_text()
+        stop_bridge(process, log)
 
 
 class Gcs:

@@ -16,8 +16,6 @@ from __future__ import annotations
 import asyncio
 import itertools
 import math
-import signal
-import subprocess
 import sys
 from collections.abc import Iterator
 from pathlib import Path
@@ -25,7 +23,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from test_sitl_support import HOME, REPO, free_udp_port
+from test_sitl_support import HOME, REPO, free_udp_port, start_bridge, stop_bridge
 
 sys.path.insert(0, str(REPO / "tools"))
 from lossy_proxy import LossyChannel, LossyProxy
@@ -68,27 +66,7 @@ def lossy_bridge(
     """A bridge whose GCS link goes through the proxy: bridge -> proxy_port -> client_port."""
     proxy_port, client_port = free_udp_port(), free_udp_port()
     log = tmp_path / "bridge.log"
-    with log.open("wb") as out:
-        process = subprocess.Popen(
-            [
-                sys.executable,
-                "-m",
-                "sitl_bridge.cli",
-                "--physics",
-                "planar",
-                "--clock",
-                "realtime",
-                "--gcs",
-                f"udpout:127.0.0.1:{proxy_port}",
-                "--companion",
-                f"udpout:127.0.0.1:{free_udp_port()}",
-                "--home",
-                ",".join(str(v) for v in HOME),
-            ],
-            cwd=REPO,
-            stdout=out,
-            stderr=subprocess.STDOUT,
-        )
+    process = start_bridge(log, proxy_port, "--home", ",".join(str(v) for v in HOME))
     drop, reorder = getattr(request, "param", (DROP, REORDER))
     proxy = LossyProxy(proxy_port, ("127.0.0.1", client_port), drop, reorder, seed=7)
     proxy.start()
@@ -96,13 +74,7 @@ def lossy_bridge(
         yield client_port, proxy
     finally:
         proxy.stop()
-        process.send_signal(signal.SIGINT)
-        try:
-            process.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            process.kill()
-            process.wait()
-        assert "Traceback" not in log.read_text()
+        stop_bridge(process, log)
 
 
 # Uploads a ground-station user would repeat before giving up; MAVSDK results that a lossy link

@@ -3,7 +3,6 @@
 
 from __future__ import annotations
 
-import signal
 import stat
 import subprocess
 import sys
@@ -12,7 +11,14 @@ from pathlib import Path
 
 import pytest
 from test_security_signing import KEY, PASSPHRASE, ThreadBridge
-from test_sitl_support import REPO, SHARED, MavproxyConsole, free_udp_port
+from test_sitl_support import (
+    REPO,
+    SHARED,
+    MavproxyConsole,
+    free_udp_port,
+    start_bridge,
+    stop_bridge,
+)
 
 from companion.security import SigningKey, read_key_file, write_key_file
 from sitl_bridge.mavlink.signing import SigningConfig
@@ -46,38 +52,11 @@ def signed_process(tmp_path: Path) -> Iterator[int]:
     write_key_file(key_file, SigningKey(KEY))
     gcs = free_udp_port()
     log = tmp_path / "bridge.log"
-    with log.open("wb") as out:
-        process = subprocess.Popen(
-            [
-                sys.executable,
-                "-m",
-                "sitl_bridge.cli",
-                "--physics",
-                "planar",
-                "--clock",
-                "realtime",
-                "--gcs",
-                f"udpout:127.0.0.1:{gcs}",
-                "--companion",
-                f"udpout:127.0.0.1:{free_udp_port()}",
-                "--signing-key",
-                str(key_file),
-            ],
-            cwd=REPO,
-            stdout=out,
-            stderr=subprocess.STDOUT,
-        )
+    process = start_bridge(log, gcs, "--signing-key", str(key_file))
     try:
         yield gcs
     finally:
-        process.send_signal(signal.SIGINT)
-        try:
-            process.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            process.kill()
-            process.wait()
-        text = log.read_text()
-        assert "Traceback" not in text, text
+        stop_bridge(process, log)
     # The timestamp last signed with is saved on shutdown, so it never repeats.
     assert read_key_file(key_file).timestamp_10us > 0
 

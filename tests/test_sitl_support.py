@@ -33,6 +33,30 @@ def free_udp_port() -> int:
         return int(s.getsockname()[1])
 
 
+def start_bridge(
+    log: Path, gcs_port: int, *options: str, companion_port: int | None = None
+) -> subprocess.Popen[bytes]:
+    """The bridge on the planar plant and the real-time clock (the protocol tests' set-up), its
+    GCS link sent to `gcs_port`, its output in `log`; `options` are further CLI options."""
+    companion = companion_port if companion_port is not None else free_udp_port()
+    argv = [sys.executable, "-m", "sitl_bridge.cli", "--physics", "planar", "--clock", "realtime"]
+    argv += ["--gcs", f"udpout:127.0.0.1:{gcs_port}"]
+    argv += ["--companion", f"udpout:127.0.0.1:{companion}", *options]
+    with log.open("wb") as out:
+        return subprocess.Popen(argv, cwd=REPO, stdout=out, stderr=subprocess.STDOUT)
+
+
+def stop_bridge(process: subprocess.Popen[bytes], log: Path) -> None:
+    """SIGINT, as a user's Ctrl-C; killed after 10 s. The bridge must have logged no traceback."""
+    process.send_signal(signal.SIGINT)
+    try:
+        process.wait(timeout=10)
+    except subprocess.TimeoutExpired:
+        process.kill()
+        process.wait()
+    assert b"Traceback" not in log.read_bytes(), log.read_text()
+
+
 @dataclass
 class RunningBridge:
     flavour: str
@@ -47,43 +71,23 @@ def bridge(
 ) -> Iterator[RunningBridge]:
     gcs, companion = free_udp_port(), free_udp_port()
     log = tmp_path_factory.mktemp("bridge") / "bridge.log"
-    with log.open("wb") as out:
-        process = subprocess.Popen(
-            [
-                sys.executable,
-                "-m",
-                "sitl_bridge.cli",
-                "--physics",
-                "planar",
-                "--autopilot",
-                request.param,
-                "--clock",
-                "realtime",
-                "--gcs",
-                f"udpout:127.0.0.1:{gcs}",
-                "--companion",
-                f"udpout:127.0.0.1:{companion}",
-                "--mission-capacity",
-                str(CAPACITY),
-                "--seed",
-                "3",
-                "--home",
-                ",".join(str(v) for v in HOME),
-            ],
-            cwd=REPO,
-            stdout=out,
-            stderr=subprocess.STDOUT,
-        )
+    process = start_bridge(
+        log,
+        gcs,
+        "--autopilot",
+        request.param,
+        "--mission-capacity",
+        str(CAPACITY),
+        "--seed",
+        "3",
+        "--home",
+        ",".join(str(v) for v in HOME),
+        companion_port=companion,
+    )
     try:
         yield RunningBridge(request.param, gcs, companion, process)
     finally:
-        process.send_signal(signal.SIGINT)
-        try:
-            process.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            process.kill()
-            process.wait()
-        assert b"Traceback" not in log.read_bytes(), log.read_text()
+        stop_bridge(process, log)
 
 
 def gcs_client(b: RunningBridge) -> mavutil.mavfile:
