@@ -343,7 +343,11 @@ class Bridge:
         from_companion = link is self.companion and msg.get_srcComponent() != 1
         if from_companion and kind in ("MISSION_CURRENT", "MISSION_ITEM_REACHED"):
             # The companion drives the mission; the autopilot reports its progress as its own.
+            missions = self.autopilot.missions
+            repeat = kind == "MISSION_ITEM_REACHED" and missions.complete
             self.autopilot.observe(msg, from_gcs=False)
+            if repeat:
+                return  # the companion re-reporting the end: the autopilot has it already
             if kind == "MISSION_CURRENT":
                 snap = self._make_snapshot()
                 report = telemetry.build("MISSION_CURRENT", snap)

@@ -245,6 +245,35 @@ def test_mission_reuploaded_mid_run_is_switched_to(rig: Rig, tmp_path: Path) -> 
     assert rig.runtime.missions.items is not None and len(rig.runtime.missions.items) == 3
 
 
+def test_mission_end_is_reported_again_until_the_autopilot_says_complete(
+    rig: Rig, tmp_path: Path
+) -> None:
+    """The final MISSION_ITEM_REACHED is what a GCS ends the mission on; over a lossy link it
+    is sent again every second until the autopilot's MISSION_CURRENT says
+    MISSION_STATE_COMPLETE, and no more after that."""
+    server = MissionServer(rig.ap, _write_mission(tmp_path / "m.waypoints", [(2.0, 0.0)]))
+    rig.heartbeat(AUTO, armed=True)
+    rig.home()
+    rig.position(0.0, 0.0)
+    for _ in range(60):
+        rig.tick()
+        server.pump()
+    rig.position(2.0, 0.0)
+    for _ in range(160):  # 3.2 s: the end, then three repeats a second apart
+        rig.tick(settle_s=0.002)
+    time.sleep(0.05)
+    rig.ap.drain()
+    reached = [m.seq for m in rig.ap.seen if m.get_type() == "MISSION_ITEM_REACHED"]
+    assert reached == [1, 1, 1, 1]
+    rig.ap.mav.mission_current_send(1, 2, 5, 0)  # mission_state 5: MISSION_STATE_COMPLETE
+    for _ in range(150):
+        rig.tick(settle_s=0.002)
+    time.sleep(0.05)
+    rig.ap.drain()
+    reached = [m.seq for m in rig.ap.seen if m.get_type() == "MISSION_ITEM_REACHED"]
+    assert reached == [1, 1, 1, 1]
+
+
 def test_hold_and_manual_modes_do_not_drive(rig: Rig) -> None:
     rig.heartbeat(HOLD, armed=True)
     rig.home()

@@ -28,6 +28,7 @@ from test_runtime_sitl_support import (
 
 pytestmark = pytest.mark.sim
 __all__ = ["sitl"]  # the fixture: bridge, companion and router for one flavour
+MISSION_STATE_COMPLETE = 5  # MISSION_CURRENT.mission_state
 
 
 @pytest.mark.parametrize("sitl", ["ardupilot", "px4", "ardupilot/ekf"], indirect=True)
@@ -41,7 +42,13 @@ def test_mission_uploaded_by_mavsdk_is_driven_to_completion(sitl: Sitl) -> None:
     async def body(system: Any) -> bool:
         await MissionRawAsync(system).upload_mission(items)
         await arm_and_start(system)
-        return await until(sitl, lambda: sitl.router.reached() == wanted, 120.0)
+        # The end as a GCS sees it: every item reached, and the autopilot's MISSION_CURRENT
+        # stream saying MISSION_STATE_COMPLETE.
+        return await until(sitl, lambda: sitl.router.reached() == wanted and complete(), 120.0)
+
+    def complete() -> bool:
+        states = [m.mission_state for m in sitl.router.of("MISSION_CURRENT", 1)]
+        return MISSION_STATE_COMPLETE in states
 
     done = run(sitl, body)
     reached = sitl.router.reached()

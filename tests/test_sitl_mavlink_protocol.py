@@ -102,6 +102,20 @@ def test_upload_and_download_round_trip_with_requests_addressed_to_the_uploader(
     assert item.x == round((50 + 2e-5) * 1e7) and item.command == 16
 
 
+def test_mission_completes_on_the_final_navigation_item_reached_until_it_changes() -> None:
+    server, _ = _server()
+    # home, two waypoints, then DO_CHANGE_SPEED (178): the mission ends at item 2.
+    _upload(server, [_item(0), _item(1), _item(2), _item(3, command=178, frame=2)])
+    assert not server.mark_reached(1) and not server.complete
+    assert server.mark_reached(2) and server.complete and server.current_seq == 2
+    assert not server.mark_reached(2)  # a repeated report completes nothing more
+    assert server.set_current(2) and server.complete  # the same item: still complete
+    assert server.set_current(1) and not server.complete  # restarted from item 1
+    assert server.mark_reached(2)
+    _upload(server, [_item(0), _item(1)])
+    assert not server.complete  # a new mission
+
+
 def test_legacy_mission_request_answers_float_degrees() -> None:
     server, _ = _server()
     _upload(server, [_item(0, lat=45.1234567, lon=-105.5)])

@@ -8,7 +8,8 @@ Starts the SITL bridge (`sitl_bridge.cli`), uploads the file as a ground station
 (`tools/upload_mission.py`, MAVSDK) and arms while the lockstep bridge holds simulated time at its
 first tick, then starts the companion (`companion.cli`) as a separate process, lets the rover
 settle (`armed_settle_s` of simulated time), switches to AUTO, waits for the companion's
-"Mission complete", drives on a moment so the rover comes to rest, and stops
+"Mission complete" or the autopilot's MISSION_CURRENT saying MISSION_STATE_COMPLETE, drives on
+a moment so the rover comes to rest, and stops
 everything (also on Ctrl-C or SIGTERM). The run directory holds the parameters the run used
 (`params/`, with the options applied), the children's logs, the GCS tlog, the truth the ground
 station heard (`truth.csv`), the companion's run log and the report. Exit status: 0 the mission
@@ -196,13 +197,15 @@ def run(opts: RunOptions) -> RunResult:
         next_draw = 0.0
         while True:
             now_wall, t_s = clock.now_s(), heard.t_s
-            done_texts = [
+            # The companion's STATUSTEXT is said once; the autopilot's MISSION_CURRENT repeats
+            # MISSION_STATE_COMPLETE: either ends the run (a lossy link may drop the text).
+            done = [
                 t
                 for t, comp, _, text in heard.texts
                 if comp == COMPANION_COMPID and text == "Mission complete" and t >= upload_t_s
-            ]
+            ] + [t for t in heard.complete if t >= upload_t_s]
             reached = {seq for t, seq in heard.reached if t >= upload_t_s}
-            if finished_at is None and done_texts:
+            if finished_at is None and done:
                 finished_at, completed = t_s, True
             if finished_at is not None and t_s >= finished_at + rp.settle_after_s:
                 break

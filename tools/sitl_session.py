@@ -85,6 +85,8 @@ class Heard:
     battery: list[tuple[float, float, float]] = field(default_factory=list)  # t, V, A
     texts: list[tuple[float, int, int, str]] = field(default_factory=list)  # t, comp, sev, text
     reached: list[tuple[float, int]] = field(default_factory=list)  # t, seq
+    # t of each MISSION_CURRENT saying MISSION_STATE_COMPLETE (streamed, so a lost one repeats)
+    complete: list[float] = field(default_factory=list)
     acks: list[tuple[int, int]] = field(default_factory=list)  # command, result
     armed: bool = False
     custom_mode: int | None = None
@@ -196,6 +198,9 @@ class GroundStation:
             self._statustext(msg, comp)
         elif kind == "MISSION_ITEM_REACHED" and comp == AUTOPILOT_COMPID:
             h.reached.append((h.t_s, int(msg.seq)))
+        elif kind == "MISSION_CURRENT" and comp == AUTOPILOT_COMPID:
+            if getattr(msg, "mission_state", 0) == mavutil.mavlink.MISSION_STATE_COMPLETE:
+                h.complete.append(h.t_s)
         elif kind == "COMMAND_ACK":
             h.acks.append((int(msg.command), int(msg.result)))
         elif kind == "HEARTBEAT" and comp == AUTOPILOT_COMPID:

@@ -4,13 +4,16 @@ Downloads the autopilot's mission when AUTO starts and whenever it changes, runs
 semantics (`companion.mission.semantics`) and reports progress: MISSION_ITEM_REACHED for every
 item reached, MISSION_SET_CURRENT to the autopilot so its MISSION_CURRENT (what every GCS shows)
 advances with the companion, STATUSTEXT for the semantics' warnings. A GCS that sets the
-current item on the autopilot is followed.
+current item on the autopilot is followed. The final MISSION_ITEM_REACHED is the one report a
+GCS ends the mission on: it is sent again every `end_report_retry_s` (at most
+`end_report_attempts` in all) until the autopilot's MISSION_CURRENT says MISSION_STATE_COMPLETE.
 """
 
 from __future__ import annotations
 
 import logging
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any
 
 from companion.guidance.manoeuvre import Manoeuvre
@@ -36,6 +39,7 @@ log = logging.getLogger(__name__)
 
 MAV_SEVERITY_WARNING = 4
 MAV_SEVERITY_INFO = 6
+MISSION_STATE_COMPLETE = 5  # MISSION_CURRENT.mission_state (MAVLink 2 extension)
 
 
 # The drive pipeline's "manoeuvre_index" signal: the manoeuvre's place in the enum.
@@ -46,6 +50,15 @@ def stopped_at_target(last: ControlOutput | None) -> bool:
     """Whether guidance ended its last tick at rest on its target (the STOP manoeuvre): the
     final mission point is reached then (`companion.mission.semantics`)."""
     return last is not None and last.signals.get("manoeuvre_index") == _STOP_INDEX
+
+
+@dataclass(frozen=True)
+class _EndReport:
+    """The final MISSION_ITEM_REACHED awaiting the autopilot's MISSION_STATE_COMPLETE."""
+
+    seq: int
+    sent_s: float
+    sent: int
 
 
 class MissionService:
@@ -71,6 +84,7 @@ class MissionService:
         self._in_auto = False
         self._awaiting_fresh = False  # AUTO started: wait for the mission as it is now
         self.reached_total = 0
+        self._end: _EndReport | None = None
 
     # --- messages -----------------------------------------------------------------------------
 
@@ -81,12 +95,15 @@ class MissionService:
         self._watch.on_message(msg, self._sysid)
         if msg.get_type() == "MISSION_CURRENT":
             self.autopilot_seq = int(msg.seq)
+            if self._end is not None and getattr(msg, "mission_state", 0) == MISSION_STATE_COMPLETE:
+                self._end = None  # the autopilot has the end of the mission
 
     # --- each tick ----------------------------------------------------------------------------
 
     def stop(self) -> None:
         """Leaving AUTO: the next AUTO starts again from the autopilot's current item."""
         self.state = None
+        self._end = None
 
     def tick(
         self, inputs: MissionInputs, flavour: Flavour, in_auto: bool
@@ -95,6 +112,7 @@ class MissionService:
         now_s = inputs.t_s
         params = self._params()
         self._downloader.service(now_s)
+        self._repeat_end(now_s, params)
         result = self._downloader.poll_result()
         if result is not None:
             self._awaiting_fresh = False
@@ -126,15 +144,16 @@ class MissionService:
             seq = seq if first <= seq < len(self.items) else first
             self._restart = False
             self.state, events = start(self.items, seq, inputs, params)
-            self._report(events)
+            self._end = None
+            self._report(events, now_s)
         elif self._gcs_jumped():
             assert self.autopilot_seq is not None
             log.info("GCS set the current item to %d", self.autopilot_seq)
             self.state, events = jump_to(self.state, self.items, self.autopilot_seq, inputs, params)
-            self._report(events)
+            self._report(events, now_s)
         was_done = self.state.phase is Phase.DONE
         self.state, goal, events = step(self.state, self.items, inputs, params)
-        self._report(events)
+        self._report(events, now_s)
         return goal, events.finished and not was_done
 
     def _gcs_jumped(self) -> bool:
@@ -146,7 +165,18 @@ class MissionService:
         # The autopilot running its own copy of the mission may step one ahead: not a jump.
         return seq != state.seq + 1
 
-    def _report(self, events: MissionEvents) -> None:
+    def _repeat_end(self, now_s: float, params: MissionParams) -> None:
+        end = self._end
+        if end is None or now_s < end.sent_s + params.end_report_retry_s:
+            return
+        if end.sent >= params.end_report_attempts:
+            log.info("autopilot never said the mission is complete (end sent %d times)", end.sent)
+            self._end = None
+            return
+        self._mav.mission_item_reached_send(end.seq)
+        self._end = _EndReport(end.seq, now_s, end.sent + 1)
+
+    def _report(self, events: MissionEvents, now_s: float) -> None:
         for seq in events.reached:
             self.reached_total += 1
             self._mav.mission_item_reached_send(seq)
@@ -158,6 +188,8 @@ class MissionService:
             self._say(MAV_SEVERITY_WARNING, text)
         if events.finished:
             self._say(MAV_SEVERITY_INFO, "Mission complete")
+            if events.reached:
+                self._end = _EndReport(events.reached[-1], now_s, 1)
 
     @property
     def hold_goal(self) -> Goal:

@@ -53,6 +53,14 @@ class MissionParams:
     end_action: str = choice(
         "hold", ("hold", "hold_mode"), "at mission end: stop, or also switch the autopilot to HOLD"
     )
+    # MISSION_ITEM_REACHED is sent once; the end of the mission is sent again until the
+    # autopilot's MISSION_CURRENT says MISSION_STATE_COMPLETE (a lossy link may drop it).
+    end_report_retry_s: float = number(
+        1.0, "s", 0.1, 60.0, "mission end: re-send the final MISSION_ITEM_REACHED this often"
+    )
+    end_report_attempts: int = integer(
+        5, "", 1, 100, "mission end: reports sent until the autopilot says the mission is complete"
+    )
     item_timeout_s: float = number(1.5, "s", 0.1, 10.0, "mission download: wait per item")
     max_attempts: int = integer(5, "", 1, 20, "mission download: requests of one item")
     verify_interval_s: float = number(

@@ -15,6 +15,8 @@ mission:
   cruise_speed_mps: 0.5  # [0.05, 5] m/s; mission speed until DO_CHANGE_SPEED
   final_stop_timeout_s: 5.0  # [0.5, 600] s; final point: reached after this long in its radius without a stop
   end_action: hold  # one of hold, hold_mode; at mission end: stop, or also switch the autopilot to HOLD
+  end_report_retry_s: 1.0  # [0.1, 60] s; mission end: re-send the final MISSION_ITEM_REACHED this often
+  end_report_attempts: 5  # [1, 100]; mission end: reports sent until the autopilot says the mission is complete
   item_timeout_s: 1.5  # [0.1, 10] s; mission download: wait per item
   max_attempts: 5  # [1, 20]; mission download: requests of one item
   verify_interval_s: 10.0  # [0, 600] s; re-download in AUTO to catch changed missions (0: never)

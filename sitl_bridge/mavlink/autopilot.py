@@ -126,6 +126,7 @@ class Autopilot:
             mission_seq=self.missions.current_seq,
             mission_total=len(self.missions.items()),
             mission_running=self.mode.role is Role.AUTO and self.armed,
+            mission_complete=self.missions.complete,
             servo_pwm_us=pwm,
             guided_target=self.guided_target
             if self.mode.role in (Role.GUIDED, Role.OFFBOARD)
@@ -200,7 +201,8 @@ class Autopilot:
         return []
 
     def observe(self, msg: mav.MAVLink_message, from_gcs: bool) -> list[Reply]:
-        """Watch traffic not addressed to us: GCS heartbeats, the companion's mission progress."""
+        """Watch traffic not addressed to us: GCS heartbeats, the companion's mission progress
+        (its MISSION_ITEM_REACHED of the final item completes the mission)."""
         kind = msg.get_type()
         if kind == "HEARTBEAT" and from_gcs and msg.type == mav.MAV_TYPE_GCS:
             self._last_gcs_heartbeat_s = self._link_clock.now_s()
@@ -209,6 +211,8 @@ class Autopilot:
                 return [self.text(mav.MAV_SEVERITY_INFO, "GCS Failsafe Cleared")]
         if kind == "MISSION_CURRENT" and not from_gcs:
             self.missions.set_current(msg.seq)
+        if kind == "MISSION_ITEM_REACHED" and not from_gcs:
+            self.missions.mark_reached(msg.seq)
         return []
 
     def _position_target(self, msg: mav.MAVLink_message) -> list[Reply]:

@@ -106,6 +106,9 @@ class MissionServer:
         # acknowledges that item again (only after a complete upload: PX4-Autopilot#28738).
         self._last_upload: dict[int, tuple[tuple[int, int], int]] = {}
         self.current_seq = 0
+        # The executing component reported the final item reached: MISSION_CURRENT says
+        # MISSION_STATE_COMPLETE (ArduPilot 4.4+) until the mission or its current item changes.
+        self.complete = False
         self.generation = 0  # bumped on every change of the mission store
 
     def items(self, mission_type: int = MISSION) -> tuple[MissionItem, ...]:
@@ -114,7 +117,21 @@ class MissionServer:
     def set_current(self, seq: int) -> bool:
         if not 0 <= seq < max(1, len(self._stores[MISSION])):
             return False
+        if seq != self.current_seq:
+            self.complete = False
         self.current_seq = seq
+        return True
+
+    def mark_reached(self, seq: int) -> bool:
+        """Item `seq` reached by whoever executes the mission; True when this completes it:
+        no navigation command follows it (ArduPilot's `is_nav_cmd`: id up to MAV_CMD_NAV_LAST),
+        reported for the first time."""
+        items = self._stores[MISSION]
+        if self.complete or not 0 <= seq < len(items):
+            return False
+        if any(item.command <= mav.MAV_CMD_NAV_LAST for item in items[seq + 1 :]):
+            return False
+        self.current_seq, self.complete = seq, True
         return True
 
     # --- dispatch ------------------------------------------------------------------------------
@@ -247,6 +264,7 @@ class MissionServer:
         self._stores[mission_type] = items
         if mission_type == MISSION:
             self.current_seq = 0
+            self.complete = False
             self.generation += 1
         log.info("stored %d items of plan type %d", len(items), mission_type)
 

@@ -75,6 +75,7 @@ class Status:
     mission_seq: int
     mission_total: int
     mission_running: bool
+    mission_complete: bool
     servo_pwm_us: tuple[int, ...]  # 16 outputs
     guided_target: GeoPoint | None
 

@@ -243,6 +243,8 @@ def _mission_current(s: Snapshot) -> mav.MAVLink_message:
     st = s.status
     if st.mission_total == 0:
         state = mav.MISSION_STATE_NO_MISSION
+    elif st.mission_complete:
+        state = mav.MISSION_STATE_COMPLETE
     else:
         state = mav.MISSION_STATE_ACTIVE if st.mission_running else mav.MISSION_STATE_PAUSED
     return mav.MAVLink_mission_current_message(st.mission_seq, st.mission_total, state, 0)
