@@ -37,20 +37,16 @@ from companion.frames import Euler
 from companion.geometry import Wheel
 from companion.params.vehicle import VehicleParams
 from companion.suspension.kinematics import (
-    LegJacobians,
     LegState,
-    contact_point_frd_m,
     gravity_torques_nm,
-    ground_plane,
-    leg_jacobians,
+    pose_geometry,
     specific_force_at_rest_frd_mps2,
-    total_com_frd_m,
     wheel_centre_rate_frd_mps,
 )
 from companion.suspension.loads import (
     LoadEstimate,
     LoadInputs,
-    estimate_loads,
+    _estimate,
     geometric_loads,
     travel_sign,
 )
@@ -69,7 +65,7 @@ __all__ = [
 ]
 
 Vec3 = tuple[float, float, float]
-_Y_AXIS = np.array([0.0, 1.0, 0.0])
+_WHEELS = tuple(Wheel)
 
 
 @dataclass(frozen=True)
@@ -156,19 +152,20 @@ def step(
     dt_s: float,
 ) -> tuple[SuspensionState, SuspensionOutputs]:
     legs = inputs.legs
-    jacs: dict[Wheel, LegJacobians] = {w: leg_jacobians(vehicle, w, legs[w]) for w in Wheel}
-    plane = ground_plane(vehicle, jacs)
+    geo = pose_geometry(vehicle, legs)
+    jacs = geo.jacobians
+    plane = geo.plane
     n = plane.normal_frd
-    t = np.cross(n, _Y_AXIS)
-    t /= np.linalg.norm(t)
-    contacts = {w: contact_point_frd_m(vehicle, jacs[w], n) for w in Wheel}
-    com = total_com_frd_m(vehicle, jacs)
-    if params.loads.use_accelerometer and inputs.specific_force_frd_mps2 is not None:
+    t = geo.tangent_frd
+    contacts = geo.contacts_frd_m
+    com = geo.com_frd_m
+    measured_s = params.loads.use_accelerometer and inputs.specific_force_frd_mps2 is not None
+    if measured_s:
         s = np.array(inputs.specific_force_frd_mps2)
     else:
         s = np.array(specific_force_at_rest_frd_mps2(inputs.attitude))
 
-    loads = estimate_loads(
+    loads, closure_n = _estimate(
         vehicle,
         params.loads,
         LoadInputs(
@@ -179,16 +176,21 @@ def step(
             wheel_torque_nm=inputs.wheel_torque_nm,
             wheel_spin_radps=inputs.wheel_spin_radps,
         ),
+        geo,
     )
 
     # Weight feed-forward: each hip's statics at the current pose for its share of the load
     # (SPEC §5, hip row of Jᵀf = τ + w_s): τ = −(J_α·n) N − (J_α·t) F − w_s.
-    static = geometric_loads(vehicle, legs, inputs.attitude)
-    static_n = np.array([static.normal_load_n[w] for w in Wheel])
+    # The estimate's closure is `geometric_loads` whenever it balanced gravity alone.
+    if measured_s:
+        static = geometric_loads(vehicle, legs, inputs.attitude, geo)
+        static_n = np.array([static.normal_load_n[w] for w in _WHEELS])
+    else:
+        static_n = closure_n
     base = static_n if params.height.weight_feedforward else np.zeros(4)
     feedforward = np.zeros(4)
     ff_drive = params.mixing.traction_feedforward
-    for i, w in enumerate(Wheel):
+    for i, w in enumerate(_WHEELS):
         j_alpha = jacs[w].d_dalpha(contacts[w])
         hip_g, _ = gravity_torques_nm(vehicle, jacs[w], -s)
         drive_n = 0.0
@@ -218,7 +220,7 @@ def step(
     roll_sp = params.roll.target_rad if sp.roll_rad is None else sp.roll_rad
     height_sp = params.height.target_m if sp.ride_height_m is None else sp.ride_height_m
     roll_rate, pitch_rate = _euler_rates(inputs.attitude, inputs.omega_frd_radps)
-    centre_rate = np.mean([wheel_centre_rate_frd_mps(jacs[w], legs[w]) for w in Wheel], axis=0)
+    centre_rate = np.mean([wheel_centre_rate_frd_mps(jacs[w], legs[w]) for w in _WHEELS], axis=0)
     height_rate = float(-n @ centre_rate)
     e_pitch = pitch_sp - inputs.attitude.pitch_rad
     e_roll = roll_sp - inputs.attitude.roll_rad
@@ -244,7 +246,7 @@ def step(
             state.height, e_height, height_rate, height_gains, dt_s, state.limited[2]
         )
         # Corner heights through the leg kinematics at this pose (companion.suspension.mixing).
-        eff = leg_effectiveness(jacs, contacts, com, n, {w: legs[w].alpha_rad for w in Wheel})
+        eff = leg_effectiveness(jacs, contacts, com, n, {w: legs[w].alpha_rad for w in _WHEELS})
         wanted = {
             "pitch": np.array([0.0, u_pitch, 0.0]),
             "roll": np.array([0.0, 0.0, u_roll]),
@@ -266,7 +268,7 @@ def step(
         [
             joint.kp_nm_per_rad * (targets[i] - legs[w].alpha_rad)
             - joint.kd_nms_per_rad * legs[w].alpha_rate_radps
-            for i, w in enumerate(Wheel)
+            for i, w in enumerate(_WHEELS)
         ]
     )
     saturated = np.abs(torques) >= limit
@@ -297,10 +299,10 @@ def step(
         alpha_target_rad=_by_wheel(targets),
         feedforward_nm=_by_wheel(feedforward),
         commanded_load_n=_by_wheel(base),
-        saturated={w: bool(saturated[i]) for i, w in enumerate(Wheel)},
+        saturated={w: bool(saturated[i]) for i, w in enumerate(_WHEELS)},
     )
     return new_state, SuspensionOutputs(_by_wheel(torques), loads, status)
 
 
 def _by_wheel(values: np.ndarray) -> dict[Wheel, float]:
-    return {w: float(values[i]) for i, w in enumerate(Wheel)}
+    return {w: float(values[i]) for i, w in enumerate(_WHEELS)}

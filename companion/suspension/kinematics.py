@@ -32,18 +32,26 @@ __all__ = [
     "GroundPlane",
     "LegJacobians",
     "LegState",
+    "PoseGeometry",
     "contact_point_frd_m",
     "gravity_torques_nm",
     "ground_plane",
+    "ground_tangent_frd",
     "hip_point_frd_m",
     "knee_spring_torque_nm",
     "leg_jacobians",
+    "pose_geometry",
     "specific_force_at_rest_frd_mps2",
     "total_com_frd_m",
     "wheel_centre_rate_frd_mps",
 ]
 
 Vec3 = tuple[float, float, float]
+
+_WHEELS = tuple(Wheel)  # iterating the enum class itself costs a generator per loop
+# The ground fit's normal equations are solved in closed form unless the centres' spread in
+# x and y is this close to degenerate (relative determinant).
+_PLANE_CONDITION = 1e-9
 
 
 @dataclass(frozen=True)
@@ -57,8 +65,8 @@ class LegState:
 
 
 def _rot_y_jacobian(sign: float, point: np.ndarray, pivot: np.ndarray) -> np.ndarray:
-    r = point - pivot
-    return sign * np.array([r[2], 0.0, -r[0]])
+    # u × r for u = sign·ŷ, r = point − pivot: sign·(r_z, 0, −r_x).
+    return np.array([sign * (point[2] - pivot[2]), 0.0, -sign * (point[0] - pivot[0])])
 
 
 def hip_point_frd_m(vehicle: VehicleParams, wheel: Wheel) -> np.ndarray:
@@ -114,16 +122,35 @@ class GroundPlane:
 
 
 def ground_plane(vehicle: VehicleParams, jacobians: Mapping[Wheel, LegJacobians]) -> GroundPlane:
-    centres = np.array([jacobians[w].centre_m for w in Wheel])
+    centres = np.array([jacobians[w].centre_m for w in _WHEELS])
     # Least-squares plane z = a0 + a1 x + a2 y through the four centres; with three unknowns
-    # and four points it also averages out a single wheel on a stone.
-    design = np.column_stack([np.ones(4), centres[:, 0], centres[:, 1]])
-    _, a1, a2 = np.linalg.lstsq(design, centres[:, 2], rcond=None)[0]
-    normal = np.array([a1, a2, -1.0]) / math.sqrt(a1 * a1 + a2 * a2 + 1.0)
+    # and four points it also averages out a single wheel on a stone. The fit passes through
+    # the centroid, so (a1, a2) solve the 2×2 normal equations of the centred points.
     centroid = centres.mean(axis=0)
+    d = centres - centroid
+    dx, dy, dz = d[:, 0], d[:, 1], d[:, 2]
+    sxx, sxy, syy = float(dx @ dx), float(dx @ dy), float(dy @ dy)
+    sxz, syz = float(dx @ dz), float(dy @ dz)
+    det = sxx * syy - sxy * sxy
+    if det > _PLANE_CONDITION * sxx * syy:
+        a1 = (sxz * syy - syz * sxy) / det
+        a2 = (syz * sxx - sxz * sxy) / det
+    else:  # centres (nearly) on one line: no leg pose gives it, the minimum-norm fit does
+        design = np.column_stack([np.ones(4), centres[:, 0], centres[:, 1]])
+        _, a1, a2 = np.linalg.lstsq(design, centres[:, 2], rcond=None)[0]
+    normal = np.array([a1, a2, -1.0]) / math.sqrt(a1 * a1 + a2 * a2 + 1.0)
     # The fit passes through the centroid: the origin sits −n·c̄ above the centres' plane.
     height = float(-normal @ centroid) + vehicle.wheel.radius_m
     return GroundPlane(normal_frd=normal, ride_height_m=height, centroid_frd_m=centroid)
+
+
+def ground_tangent_frd(normal_frd: np.ndarray) -> np.ndarray:
+    """Forward direction along the ground in a wheel's plane: t = n × ŷ, normalised.
+
+    Written out, n × (0, 1, 0) = (−n_z, 0, n_x): the same products numpy's cross forms, with
+    its exact multiplications by 0 and 1 left out."""
+    t = np.array([-normal_frd[2], 0.0, normal_frd[0]])
+    return t / np.linalg.norm(t)
 
 
 def contact_point_frd_m(
@@ -140,7 +167,7 @@ def total_com_frd_m(vehicle: VehicleParams, jacobians: Mapping[Wheel, LegJacobia
     ch = vehicle.chassis
     leg = vehicle.leg
     moment = ch.mass_kg * np.array([ch.com_x_m, 0.0, ch.com_z_m])
-    for w in Wheel:
+    for w in _WHEELS:
         j = jacobians[w]
         moment = moment + leg.upper_mass_kg * 0.5 * (j.hip_m + j.knee_m)
         moment = moment + leg.lower_mass_kg * 0.5 * (j.knee_m + j.centre_m)
@@ -181,3 +208,29 @@ def specific_force_at_rest_frd_mps2(attitude: Euler) -> Vec3:
     r_ned_frd = rotation_from_euler(attitude)
     s = r_ned_frd.T @ np.array([0.0, 0.0, -G_MPS2])
     return (float(s[0]), float(s[1]), float(s[2]))
+
+
+@dataclass(frozen=True)
+class PoseGeometry:
+    """What the suspension core and the load estimate both need from one tick's leg angles,
+    computed once per tick: the legs' Jacobians, the ground plane through the wheel centres,
+    its forward tangent, the contact points and the rover's centre of mass (body FRD)."""
+
+    jacobians: dict[Wheel, LegJacobians]
+    plane: GroundPlane
+    tangent_frd: np.ndarray
+    contacts_frd_m: dict[Wheel, np.ndarray]
+    com_frd_m: np.ndarray
+
+
+def pose_geometry(vehicle: VehicleParams, legs: Mapping[Wheel, LegState]) -> PoseGeometry:
+    jacs = {w: leg_jacobians(vehicle, w, legs[w]) for w in _WHEELS}
+    plane = ground_plane(vehicle, jacs)
+    n = plane.normal_frd
+    return PoseGeometry(
+        jacobians=jacs,
+        plane=plane,
+        tangent_frd=ground_tangent_frd(n),
+        contacts_frd_m={w: contact_point_frd_m(vehicle, jacs[w], n) for w in _WHEELS},
+        com_frd_m=total_com_frd_m(vehicle, jacs),
+    )

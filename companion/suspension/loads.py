@@ -45,15 +45,12 @@ from companion.geometry import Wheel
 from companion.params.schema import defaults
 from companion.params.vehicle import VehicleParams
 from companion.suspension.kinematics import (
-    LegJacobians,
     LegState,
-    contact_point_frd_m,
+    PoseGeometry,
     gravity_torques_nm,
-    ground_plane,
     knee_spring_torque_nm,
-    leg_jacobians,
+    pose_geometry,
     specific_force_at_rest_frd_mps2,
-    total_com_frd_m,
 )
 from companion.suspension.params import LoadParams
 
@@ -61,7 +58,10 @@ __all__ = ["LoadEstimate", "LoadInputs", "estimate_loads", "geometric_loads", "t
 
 Vec3 = tuple[float, float, float]
 
-_Y_AXIS = np.array([0.0, 1.0, 0.0])
+_WHEELS = tuple(Wheel)
+_EYE3 = np.eye(3)
+_EYE12 = np.eye(12)
+_ZERO12 = np.zeros(12)
 _TWO_OVER_PI = 2.0 / math.pi
 
 
@@ -98,12 +98,6 @@ def _skew(v: np.ndarray) -> np.ndarray:
     return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
 
 
-def _tangent(normal_frd: np.ndarray) -> np.ndarray:
-    """Forward direction along the ground in a wheel's plane (t = n × σ in FRD)."""
-    t = np.cross(normal_frd, _Y_AXIS)
-    return t / np.linalg.norm(t)
-
-
 def travel_sign(
     params: LoadParams,
     radius_m: float,
@@ -123,56 +117,83 @@ def travel_sign(
     return max(-1.0, min(1.0, torque_nm / resistance_nm))
 
 
-def estimate_loads(vehicle: VehicleParams, params: LoadParams, inputs: LoadInputs) -> LoadEstimate:
-    jacs: dict[Wheel, LegJacobians] = {w: leg_jacobians(vehicle, w, inputs.legs[w]) for w in Wheel}
-    plane = ground_plane(vehicle, jacs)
-    n = plane.normal_frd
-    t = _tangent(n)
-    com = total_com_frd_m(vehicle, jacs)
+def _kkt_solve(
+    hessian: np.ndarray, gradient: np.ndarray, a_mat: np.ndarray, b_vec: np.ndarray, n: np.ndarray
+) -> np.ndarray:
+    """The least-squares contact forces under the balance, each wheel pressing (n·f ≥ 0).
+
+    A primal active set over the four inequalities: a wheel whose normal force comes out
+    negative is taken off the ground (its whole contact force zero: no friction without
+    load) and the balance solved again on the others, so Σ N stays the weight. Two wheels
+    off the ground would be a rover tipping, which no quasi-static estimate describes:
+    at most one is lifted, the rest is clipped and the total kept.
+
+    The KKT matrix [[H, Cᵀ], [C, 0]] is filled in place, C the balance rows and, for a
+    lifted wheel, the three rows holding its force at zero."""
+    lifted: list[int] = []
+    while True:
+        k = 6 + 3 * len(lifted)
+        kkt = np.zeros((12 + k, 12 + k))
+        kkt[:12, :12] = hessian
+        kkt[:12, 12:18] = a_mat.T
+        kkt[12:18, :12] = a_mat
+        for j, i in enumerate(lifted):
+            row = 18 + 3 * j
+            kkt[row : row + 3, 3 * i : 3 * i + 3] = _EYE3
+            kkt[3 * i : 3 * i + 3, row : row + 3] = _EYE3
+        rhs = np.zeros(12 + k)
+        rhs[:12] = gradient
+        rhs[12:18] = b_vec
+        f = np.linalg.solve(kkt, rhs)[:12].reshape(4, 3)
+        normal = f @ n
+        worst = int(np.argmin(normal))
+        if normal[worst] >= 0.0:
+            return f
+        if lifted:
+            total = float(normal.sum())
+            clipped = np.maximum(normal, 0.0)
+            scale = total / float(clipped.sum()) if clipped.sum() > 0.0 else 0.0
+            return f + np.outer(clipped * scale - normal, n)
+        lifted.append(worst)
+
+
+def estimate_loads(
+    vehicle: VehicleParams,
+    params: LoadParams,
+    inputs: LoadInputs,
+    geometry: PoseGeometry | None = None,
+) -> LoadEstimate:
+    """The wheel loads of SPEC §5's balance; `geometry` is `pose_geometry(vehicle,
+    inputs.legs)` when the caller has it already (the suspension core does, each tick)."""
+    return _estimate(vehicle, params, inputs, geometry)[0]
+
+
+def _estimate(
+    vehicle: VehicleParams,
+    params: LoadParams,
+    inputs: LoadInputs,
+    geometry: PoseGeometry | None,
+) -> tuple[LoadEstimate, np.ndarray]:
+    """The estimate, and the closure's normal loads (equal compliance, no measurement rows)
+    on the same specific force: what `geometric_loads` gives when that force is gravity's."""
+    geo = pose_geometry(vehicle, inputs.legs) if geometry is None else geometry
+    jacs = geo.jacobians
+    n = geo.plane.normal_frd
+    t = geo.tangent_frd
+    com = geo.com_frd_m
     if params.use_accelerometer and inputs.specific_force_frd_mps2 is not None:
         s = np.array(inputs.specific_force_frd_mps2)
     else:
         s = np.array(specific_force_at_rest_frd_mps2(inputs.attitude))
     mass = vehicle.total_mass_kg
-    contacts = {w: contact_point_frd_m(vehicle, jacs[w], n) for w in Wheel}
+    contacts = geo.contacts_frd_m
 
     # Hard constraints A f = b: force and moment balance of the whole rover (SPEC §5, −Lᵀf = w).
     a_mat = np.zeros((6, 12))
-    for i, w in enumerate(Wheel):
-        a_mat[0:3, 3 * i : 3 * i + 3] = np.eye(3)
+    for i, w in enumerate(_WHEELS):
+        a_mat[0:3, 3 * i : 3 * i + 3] = _EYE3
         a_mat[3:6, 3 * i : 3 * i + 3] = _skew(contacts[w] - com)
     b_vec = np.concatenate([mass * s, np.zeros(3)])
-
-    def solve(hessian: np.ndarray, gradient: np.ndarray) -> np.ndarray:
-        """The least-squares contact forces under the balance, each wheel pressing (n·f ≥ 0).
-
-        A primal active set over the four inequalities: a wheel whose normal force comes out
-        negative is taken off the ground (its whole contact force zero: no friction without
-        load) and the balance solved again on the others, so Σ N stays the weight. Two wheels
-        off the ground would be a rover tipping, which no quasi-static estimate describes:
-        at most one is lifted, the rest is clipped and the total kept."""
-        lifted: list[int] = []
-        while True:
-            rows_eq = [a_mat]
-            for i in lifted:
-                zero = np.zeros((3, 12))
-                zero[:, 3 * i : 3 * i + 3] = np.eye(3)
-                rows_eq.append(zero)
-            c_mat = np.vstack(rows_eq)
-            d_vec = np.concatenate([b_vec, np.zeros(3 * len(lifted))])
-            k = c_mat.shape[0]
-            kkt = np.block([[hessian, c_mat.T], [c_mat, np.zeros((k, k))]])
-            f = np.linalg.solve(kkt, np.concatenate([gradient, d_vec]))[:12].reshape(4, 3)
-            normal = f @ n
-            worst = int(np.argmin(normal))
-            if normal[worst] >= 0.0:
-                return f
-            if lifted:
-                total = float(normal.sum())
-                clipped = np.maximum(normal, 0.0)
-                scale = total / float(clipped.sum()) if clipped.sum() > 0.0 else 0.0
-                return f + np.outer(clipped * scale - normal, n)
-            lifted.append(worst)
 
     # The closure alone (equal compliance) bounds what a wheel torque can say: a wheel driven
     # past μ N r spins up and pushes with about its grip (and its motor, at full duty, no
@@ -180,10 +201,11 @@ def estimate_loads(vehicle: VehicleParams, params: LoadParams, inputs: LoadInput
     # tell traction control that the wheel it loads most is the heaviest, and the two would
     # feed each other; left out, the knee the drive force bends would read as load. A pivot's
     # start asks several times the grip.
-    closure = solve(np.eye(12), np.zeros(12))
+    closure = _kkt_solve(_EYE12, _ZERO12, a_mat, b_vec, n)
+    closure_n = closure @ n
     drive_limit_nm = {
-        w: params.friction_coefficient * max(0.0, float(closure[i] @ n)) * vehicle.wheel.radius_m
-        for i, w in enumerate(Wheel)
+        w: params.friction_coefficient * max(0.0, float(closure_n[i])) * vehicle.wheel.radius_m
+        for i, w in enumerate(_WHEELS)
     }
 
     # Soft rows (Jᵀf = τ + w_s), each divided by its standard deviation.
@@ -192,7 +214,10 @@ def estimate_loads(vehicle: VehicleParams, params: LoadParams, inputs: LoadInput
     beta_lo = vehicle.end_stop.beta_min_rad + params.end_stop_margin_rad
     beta_hi = vehicle.end_stop.beta_max_rad - params.end_stop_margin_rad
     radius = vehicle.wheel.radius_m
-    for i, w in enumerate(Wheel):
+    use_knees = params.use_knee_springs
+    use_hips = params.use_hip_torques and inputs.hip_torque_nm is not None
+    use_wheels = params.use_wheel_torques and inputs.wheel_torque_nm is not None
+    for i, w in enumerate(_WHEELS) if (use_knees or use_hips or use_wheels) else ():
         leg = inputs.legs[w]
         jac = jacs[w]
         p = contacts[w]
@@ -205,13 +230,9 @@ def estimate_loads(vehicle: VehicleParams, params: LoadParams, inputs: LoadInput
             radius,
             None if inputs.wheel_spin_radps is None else inputs.wheel_spin_radps[w],
             None if inputs.wheel_torque_nm is None else inputs.wheel_torque_nm[w],
-            max(0.0, float(closure[i] @ n)),
+            max(0.0, float(closure_n[i])),
         )
         resist = -params.rolling_resistance * g * n  # R = resist · f
-        knee_row = jac.d_dbeta(p) + float((jac.d_dbeta(jac.centre_m) - jac.d_dbeta(p)) @ t) * resist
-        hip_row = (
-            jac.d_dalpha(p) + float((jac.d_dalpha(jac.centre_m) - jac.d_dalpha(p)) @ t) * resist
-        )
 
         def add(row3: np.ndarray, value: float, sigma: float, index: int = i) -> None:
             row = np.zeros(12)
@@ -219,40 +240,50 @@ def estimate_loads(vehicle: VehicleParams, params: LoadParams, inputs: LoadInput
             rows.append(row)
             values.append(value / sigma)
 
-        if params.use_knee_springs and beta_lo < leg.beta_rad < beta_hi:
+        if use_knees and beta_lo < leg.beta_rad < beta_hi:
             # Knee statics: contact moment + lower-link weight + spring = 0.
+            knee_row = (
+                jac.d_dbeta(p) + float((jac.d_dbeta(jac.centre_m) - jac.d_dbeta(p)) @ t) * resist
+            )
             tau_spring = knee_spring_torque_nm(vehicle, leg)
             add(knee_row, -tau_spring - knee_g, params.knee_sigma_nm)
-        if params.use_hip_torques and inputs.hip_torque_nm is not None:
+        if use_hips and inputs.hip_torque_nm is not None:
+            hip_row = (
+                jac.d_dalpha(p) + float((jac.d_dalpha(jac.centre_m) - jac.d_dalpha(p)) @ t) * resist
+            )
             add(hip_row, -inputs.hip_torque_nm[w] - hip_g, params.hip_sigma_nm)
-        if params.use_wheel_torques and inputs.wheel_torque_nm is not None:
+        if use_wheels and inputs.wheel_torque_nm is not None:
             # Wheel spin balance: drive torque = r × shear, the shear f·t − R.
             limit = drive_limit_nm[w]
             tau = max(-limit, min(limit, inputs.wheel_torque_nm[w]))
             add((t - resist) * radius, tau, params.wheel_sigma_nm)
 
-    hessian = np.eye(12) / params.prior_sigma_n**2
-    gradient = np.zeros(12)
     if rows:
         m_mat = np.array(rows)
         z_vec = np.array(values)
-        hessian = hessian + m_mat.T @ m_mat
-        gradient = m_mat.T @ z_vec
-    forces = solve(hessian, gradient)
+        hessian = np.eye(12) / params.prior_sigma_n**2 + m_mat.T @ m_mat
+        forces = _kkt_solve(hessian, m_mat.T @ z_vec, a_mat, b_vec, n)
+    else:
+        # No measurement: the prior's scale cancels and the estimate is the closure itself.
+        forces = closure
 
-    normal = {w: float(forces[i] @ n) for i, w in enumerate(Wheel)}
-    longitudinal = {w: float(forces[i] @ t) for i, w in enumerate(Wheel)}
-    return LoadEstimate(
-        normal_load_n=normal,
-        longitudinal_force_n=longitudinal,
+    normal = forces @ n
+    longitudinal = forces @ t
+    estimate = LoadEstimate(
+        normal_load_n={w: float(normal[i]) for i, w in enumerate(_WHEELS)},
+        longitudinal_force_n={w: float(longitudinal[i]) for i, w in enumerate(_WHEELS)},
         ground_normal_frd=(float(n[0]), float(n[1]), float(n[2])),
-        ride_height_m=plane.ride_height_m,
+        ride_height_m=geo.plane.ride_height_m,
         measurement_rows=len(rows),
     )
+    return estimate, closure_n
 
 
 def geometric_loads(
-    vehicle: VehicleParams, legs: Mapping[Wheel, LegState], attitude: Euler
+    vehicle: VehicleParams,
+    legs: Mapping[Wheel, LegState],
+    attitude: Euler,
+    geometry: PoseGeometry | None = None,
 ) -> LoadEstimate:
     """Loads from leg angles and attitude alone (the generalised eq. 3.12)."""
     # Without measurement rows the prior's scale cancels: only the closure remains.
@@ -263,4 +294,4 @@ def geometric_loads(
         use_wheel_torques=False,
         use_accelerometer=False,
     )
-    return estimate_loads(vehicle, off, LoadInputs(legs=legs, attitude=attitude))
+    return estimate_loads(vehicle, off, LoadInputs(legs=legs, attitude=attitude), geometry)

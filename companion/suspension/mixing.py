@@ -43,8 +43,9 @@ import numpy as np
 from companion.geometry import Wheel
 from companion.suspension.kinematics import LegJacobians
 
-__all__ = ["Allocation", "Effectiveness", "allocate", "leg_effectiveness"]
+__all__ = ["Allocation", "Effectiveness", "allocate", "leg_effectiveness", "null_vector_3x4"]
 
+_WHEELS = tuple(Wheel)
 _BISECTION_STEPS = 40
 _MIN_SLOPE_M_PER_RAD = 1e-3
 
@@ -61,6 +62,10 @@ class Effectiveness:
     matrix: np.ndarray  # 3×4: rows per unit of x_i
     lever_m: np.ndarray  # output_i = offset_i − lever_i x_i
     offset_nm: np.ndarray  # output at x = 0
+    # The matrix's pseudo-inverse (4×3) and its unit null vector (the warp), when the builder
+    # knows them in closed form; `allocate` computes them otherwise.
+    inverse: np.ndarray | None = None
+    warp: np.ndarray | None = None
 
     def torques_nm(self, loads_n: np.ndarray) -> np.ndarray:
         return self.offset_nm - self.lever_m * loads_n
@@ -76,23 +81,49 @@ def leg_effectiveness(
     normal_frd: np.ndarray,
     alpha_rad: Mapping[Wheel, float],
 ) -> Effectiveness:
-    """Corner-height map of the legs at this pose; outputs are hip-angle targets."""
+    """Corner-height map of the legs at this pose; outputs are hip-angle targets.
+
+    The plate map P (4×3, corner change per unit height, pitch, roll) has full column rank
+    for any four corners not on one line, so its pseudo-inverse is B = (PᵀP)⁻¹Pᵀ, B's own
+    pseudo-inverse is P itself, and B's null space is Pᵀ's: the warp, here the generalised
+    cross product of Pᵀ's three rows. Closed forms of what `allocate` would otherwise get
+    from three singular value decompositions per tick."""
     plate = np.array(
         [[1.0, contacts_frd_m[w][0] - com_frd_m[0], -(contacts_frd_m[w][1] - com_frd_m[1])]
-         for w in Wheel]
+         for w in _WHEELS]
     )  # fmt: skip
     per_alpha = np.array(
-        [float(-normal_frd @ jacobians[w].d_dalpha(jacobians[w].centre_m)) for w in Wheel]
+        [float(-normal_frd @ jacobians[w].d_dalpha(jacobians[w].centre_m)) for w in _WHEELS]
     )
     # A leg standing straight over its wheel cannot raise its corner by turning: bound the
     # slope so the inverse stays finite (keeping its sign); the joint range then limits it.
     sign = np.where(per_alpha >= 0.0, 1.0, -1.0)
     per_alpha = sign * np.maximum(np.abs(per_alpha), _MIN_SLOPE_M_PER_RAD)
     return Effectiveness(
-        matrix=np.linalg.pinv(plate),
+        matrix=np.linalg.solve(plate.T @ plate, plate.T),
         lever_m=-1.0 / per_alpha,
-        offset_nm=np.array([alpha_rad[w] for w in Wheel]),
+        offset_nm=np.array([alpha_rad[w] for w in _WHEELS]),
+        inverse=plate,
+        warp=null_vector_3x4(plate.T),
     )
+
+
+def null_vector_3x4(m: np.ndarray) -> np.ndarray:
+    """The unit vector w with m·w = 0 of a rank-3 3×4 matrix: w_j = (−1)^j det(m without
+    column j), the cofactor expansion that makes each row's dot product a determinant with
+    a repeated row."""
+    c = [(float(m[0, j]), float(m[1, j]), float(m[2, j])) for j in range(4)]
+    w = []
+    for j in range(4):
+        a, b, d = (c[k] for k in range(4) if k != j)
+        det = (
+            a[0] * (b[1] * d[2] - b[2] * d[1])
+            - b[0] * (a[1] * d[2] - a[2] * d[1])
+            + d[0] * (a[1] * b[2] - a[2] * b[1])
+        )
+        w.append(-det if j % 2 else det)
+    v = np.array(w)
+    return v / np.linalg.norm(v)
 
 
 @dataclass(frozen=True)
@@ -139,8 +170,8 @@ def allocate(
     for corner heights through the same form).
     """
     b_mat = eff.matrix
-    pinv = np.linalg.pinv(b_mat)
-    warp = np.linalg.svd(b_mat)[2][-1]
+    pinv = np.linalg.pinv(b_mat) if eff.inverse is None else eff.inverse
+    warp = np.linalg.svd(b_mat)[2][-1] if eff.warp is None else eff.warp
     out_lo = np.broadcast_to(np.asarray(output_lo, dtype=float), (4,))
     out_hi = np.broadcast_to(np.asarray(output_hi, dtype=float), (4,))
     # lo ≤ offset − lever·x ≤ hi  →  x between (offset − hi) / lever and (offset − lo) / lever.
