@@ -35,6 +35,7 @@ from companion.estimation.inputs import AttitudeInput, GpsInput, ImuInput, Odome
 from companion.estimation.kalman import ProcessEkf, largest_sigma_m
 from companion.estimation.model import (
     DIM_X,
+    OUTPUT_STATES,
     ProcessInput,
     S,
     gps_position_h,
@@ -60,8 +61,7 @@ __all__ = ["Estimator"]
 
 log = logging.getLogger(__name__)
 
-# History kept beyond the GPS delay, so a late fix still finds its state.
-_HISTORY_MARGIN_S = 0.5
+_HISTORY_MARGIN_S = 0.5  # history kept beyond the GPS delay, so a late fix finds its state
 
 
 class Estimator:
@@ -86,6 +86,7 @@ class Estimator:
         self._last_input: ProcessInput | None = None
         self._last_heading_t_s = -math.inf
         self._unfit = False  # the uncertainty passed the bound and has not come back under
+        self._fused_sum = np.zeros(DIM_X)  # measurement corrections since alignment (no resets)
 
     # --- inputs ---------------------------------------------------------------------------
 
@@ -146,9 +147,8 @@ class Estimator:
         p = self._p.gps
         if not self._usable(gps):
             return
-        north, east, _ = ned_from_geodetic(
-            GeoPoint(gps.lat_deg, gps.lon_deg, gps.alt_m), self._home
-        )
+        point = GeoPoint(gps.lat_deg, gps.lon_deg, gps.alt_m)
+        north, east, _ = ned_from_geodetic(point, self._home)
         z_pos = np.array([north, east])
         white_m = p.pos_noise_m
         if gps.h_acc_m is not None:
@@ -292,6 +292,7 @@ class Estimator:
             position_ok=ok,
             ready_to_start=ok and horizontal <= self._p.health.start_horizontal_sigma_m,
             reason=reason,
+            corrections=tuple(float(self._fused_sum[i]) for i in OUTPUT_STATES),
         )
 
     # --- internals ------------------------------------------------------------------------
@@ -378,6 +379,7 @@ class Estimator:
         dx = ekf.x - before
         dx[S.YAW] = wrap_pi(float(dx[S.YAW]))
         self._history.correct(dx)
+        self._fused_sum += dx
         return True
 
     def _reset_position(self, offset_m: np.ndarray, r_pos: np.ndarray) -> None:

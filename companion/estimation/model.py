@@ -41,6 +41,7 @@ from companion.wire_units import G_MPS2
 
 __all__ = [
     "DIM_X",
+    "OUTPUT_STATES",
     "ProcessInput",
     "S",
     "gps_position_h",
@@ -76,6 +77,8 @@ class S(IntEnum):
 
 
 DIM_X = len(S)
+# The states the controllers read, in `EstimatorStatus.corrections` order (output.py).
+OUTPUT_STATES = (S.NORTH, S.EAST, S.YAW, S.SPEED)
 
 
 @dataclass(frozen=True)

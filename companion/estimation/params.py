@@ -17,6 +17,7 @@ __all__ = [
     "HeadingParams",
     "HealthParams",
     "OdometryParams",
+    "OutputParams",
     "ProcessParams",
 ]
 
@@ -156,12 +157,24 @@ class HealthParams:
 
 
 @dataclass(frozen=True)
+class OutputParams:
+    time_constant_s: float = number(
+        0.5,
+        "s",
+        0.0,
+        5.0,
+        "the filter's corrections reach the controllers with this lag (EK3_TAU_OUTPUT); 0: at once",
+    )
+
+
+@dataclass(frozen=True)
 class EstimationParams:
     process: ProcessParams = section(ProcessParams)
     gps: GpsFusionParams = section(GpsFusionParams)
     odometry: OdometryParams = section(OdometryParams)
     heading: HeadingParams = section(HeadingParams)
     health: HealthParams = section(HealthParams)
+    output: OutputParams = section(OutputParams)
 
     def __post_init__(self) -> None:
         if self.gps.glitch_timeout_s <= self.gps.lost_timeout_s:

@@ -9,7 +9,10 @@ ATTITUDE arrived. In SITL both clocks are the simulator's and the offset is zero
 
 The filter is made when the reference (home) is known and made again if home moves.
 
-What the runtime steers by (`NavState.valid`): the filter's position, once its uncertainty has
+What the runtime steers by: the filter's state with its corrections fed in over
+`output.time_constant_s` (`companion.estimation.output`: EKF3's output predictor, so a 5 Hz
+GPS correction is a ramp, not a step, for L1), while the NAMED_VALUE_FLOAT carry the filter's
+own. `NavState.valid`: the filter's position, once its uncertainty has
 first fallen below `health.start_horizontal_sigma_m` (the rover does not set off on the first
 few fixes), and while it stays below `health.max_horizontal_sigma_m`. Above that bound (a long
 GPS outage) the rover holds and says why; when the position is fit again it carries on only as
@@ -36,6 +39,7 @@ from companion.estimation import (
     TickInputs,
     run_tick,
 )
+from companion.estimation.output import OutputState, output_start, output_step
 from companion.estimation.status import EstimatorStatus, GpsState
 from companion.frames import GeoPoint
 from companion.gcs.status import Announcer, SignalSender
@@ -77,6 +81,7 @@ class EkfSource:
         self.started = False  # the uncertainty has fallen below the start bound once
         self._gps_state: GpsState | None = None
         self._estimator: Estimator | None = None
+        self._output: OutputState | None = None  # the smoothed state, from the first aligned tick
         self._reference: GeoPoint | None = None
         self._imu: list[ImuInput] = []
         self._attitude: list[AttitudeInput] = []
@@ -154,6 +159,7 @@ class EkfSource:
             if self._estimator is not None:
                 log.info("home moved: estimator restarted about %s", reference)
             self._estimator = Estimator(self._params, reference)
+            self._output = None
             self._reference = reference
         inputs = TickInputs(
             tuple(self._imu), tuple(self._attitude), tuple(self._gps), self._odometry(feedback)
@@ -168,13 +174,19 @@ class EkfSource:
             return (
                 attitude_only(t_s, att.euler, att.omega_frd_radps) if att else NavState(t_s, False)
             )
+        # The controllers steer by the output predictor's state, not the filter's (output.py);
+        # until they may, it waits at the filter's, so the rover sets off on the filter's state.
+        valid = self.started and not self.hold.stopped
+        if self._output is None or not valid:
+            self._output = output_start(status)
+        self._output, out = output_step(self._output, status, self._params.output)
         return NavState(
             t_s=t_s,
-            valid=self.started and not self.hold.stopped,
-            north_m=status.north_m,
-            east_m=status.east_m,
-            yaw_rad=status.yaw_rad,
-            vel_ne_mps=status.vel_ne_mps,
+            valid=valid,
+            north_m=out.north_m,
+            east_m=out.east_m,
+            yaw_rad=out.yaw_rad,
+            vel_ne_mps=out.vel_ne_mps,
             yaw_rate_radps=status.yaw_rate_radps,
             roll_rad=att.euler.roll_rad if att else 0.0,
             pitch_rad=att.euler.pitch_rad if att else 0.0,

@@ -11,6 +11,9 @@
 # as if white: turn_noise_gain 1.0 (not the 0.2 a single sample's spread suggests) keeps 50
 # samples a second from outvoting the GPS velocity (PyBullet: the wheels' mean read 0.09 m/s
 # for 0.14 m/s in the final turn of the thesis scenario, 0.1 m of the error at the goal).
+# The controllers steer by the filter's state with its corrections fed in over
+# output.time_constant_s (EKF3's output predictor, EK3_TAU_OUTPUT 25 cs, clamped there to
+# 0.1-0.5 s): the 5 Hz GPS steps reach L1 as ramps. The NAMED_VALUE_FLOAT carry the filter's own.
 process:
   gyro_noise: 0.002  # [1e-06, 1] rad/s/sqrt(Hz); yaw-rate noise: gyro noise plus tilt and vibration
   accel_noise: 0.05  # [1e-05, 10] m/s^2/sqrt(Hz); forward acceleration noise, unmodelled terms included
@@ -58,3 +61,5 @@ health:
   init_gyro_bias_sigma_degps: 0.5  # [0, 20] deg/s; initial gyro bias uncertainty
   init_accel_bias_sigma_mps2: 0.2  # [0, 5] m/s^2; initial accelerometer bias uncertainty
   init_odometry_scale_sigma: 0.15  # [0, 1]; initial uncertainty of the slip-corrected odometry scale (wheels may read 10-15 % fast)
+output:
+  time_constant_s: 0.5  # [0, 5] s; the filter's corrections reach the controllers with this lag (EK3_TAU_OUTPUT); 0: at once

@@ -1,0 +1,102 @@
+"""The state the controllers steer by: the filter's, its corrections fed in over a time constant.
+
+Why not hand the controllers the filter's own state: every 0.2 s a GPS fix (and the autopilot's
+yaw) corrects the estimate by a step, centimetres of position and tenths of a degree of yaw
+with the simulator's u-blox-class receiver (1.5 m white noise per axis). L1 turns a sideways
+step of the position into a step of the demanded yaw rate (a 5 cm step on the 0.68 m L1
+distance of the cruise is 4° of η, about 0.1 rad/s), and the rover answers each with a jerk of
+its wheels that rocks the chassis on its springs: on the PyBullet thesis run the raw state cost
+0.8° of roll and 1.8 s of weaving against the truth state.
+
+ArduPilot's EKF3 does not hand its controllers the filter's state either: its output predictor
+(`calcOutputStates`) propagates a copy of the state with the latest IMU data and pulls it
+towards the filter's through a complementary filter of time constant `EK3_TAU_OUTPUT`, so a
+correction reaches the controllers as a ramp, not a step. Our filter already runs at the
+current time (a delayed fix is fused at its own time and the correction carried forward,
+`history.py`), so only the second half is needed, and needs no second strapdown: the output is
+the filter's state minus the part of its recent corrections not yet passed on,
+
+    output = x - λ,   λ(k) = (λ(k-1) + Δc(k)) · exp(-Δt/τ)
+
+where Δc(k) is what the measurement updates changed in (north, east, yaw, speed) since the last
+tick. The prediction (gyro, accelerometer: smooth) reaches the output at once, the corrections
+as a first-order lag of time constant τ (`output.time_constant_s`): the complementary split of
+EKF3, high frequencies from the inertial propagation, low ones from the measurements. The
+filter's own state, covariance, gating and its NAMED_VALUE_FLOAT are untouched; only what the
+controllers and the run log read is smoothed.
+
+A position reset of the filter (a glitch accepted, `Estimator._reset_position`) is not a
+correction to smooth: as EKF3 moves its output states by a reset's delta at once, it reaches
+the output in the same tick (the estimator leaves resets out of `EstimatorStatus.corrections`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from companion.estimation.params import OutputParams
+from companion.estimation.status import EstimatorStatus
+from companion.frames import wrap_pi
+
+__all__ = ["OutputEstimate", "OutputState", "output_start", "output_step"]
+
+Quad = tuple[float, float, float, float]  # north_m, east_m, yaw_rad, speed_mps
+_ZERO: Quad = (0.0, 0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class OutputState:
+    t_s: float
+    lag: Quad  # filter minus output: corrections not yet passed on (N, E, yaw, speed)
+    corrections_seen: Quad  # the filter's running correction sum at the last step
+
+
+@dataclass(frozen=True)
+class OutputEstimate:
+    """What the controllers read: the filter's state less the correction still to come."""
+
+    t_s: float
+    north_m: float
+    east_m: float
+    yaw_rad: float  # clockwise from north, (-π, π]
+    speed_mps: float  # along the body x axis
+    lag_m: float  # horizontal distance between the output and the filter's position
+
+    @property
+    def vel_ne_mps(self) -> tuple[float, float]:
+        """Ground velocity: the rover moves along its heading (model.py)."""
+        return (self.speed_mps * math.cos(self.yaw_rad), self.speed_mps * math.sin(self.yaw_rad))
+
+
+def output_start(status: EstimatorStatus) -> OutputState:
+    """The output at the filter's state: nothing to pass on yet."""
+    return OutputState(status.t_s, _ZERO, _corrections(status))
+
+
+def output_step(
+    state: OutputState, status: EstimatorStatus, params: OutputParams
+) -> tuple[OutputState, OutputEstimate]:
+    """One tick: take in the corrections the filter made since `state`, pass on their share."""
+    seen = _corrections(status)
+    dt_s = max(status.t_s - state.t_s, 0.0)
+    tau_s = params.time_constant_s
+    keep = math.exp(-dt_s / tau_s) if tau_s > 0.0 else 0.0
+    delta = [now - before for now, before in zip(seen, state.corrections_seen, strict=True)]
+    delta[2] = wrap_pi(delta[2])
+    lag = [(old + d) * keep for old, d in zip(state.lag, delta, strict=True)]
+    new = OutputState(status.t_s, (lag[0], lag[1], lag[2], lag[3]), seen)
+    out = OutputEstimate(
+        t_s=status.t_s,
+        north_m=status.north_m - lag[0],
+        east_m=status.east_m - lag[1],
+        yaw_rad=wrap_pi(status.yaw_rad - lag[2]),
+        speed_mps=status.speed_mps - lag[3],
+        lag_m=math.hypot(lag[0], lag[1]),
+    )
+    return new, out
+
+
+def _corrections(status: EstimatorStatus) -> Quad:
+    c = status.corrections
+    return (c[0], c[1], c[2], c[3]) if len(c) == 4 else _ZERO
