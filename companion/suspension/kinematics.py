@@ -178,20 +178,26 @@ def total_com_frd_m(vehicle: VehicleParams, jacobians: Mapping[Wheel, LegJacobia
 def gravity_torques_nm(
     vehicle: VehicleParams, jac: LegJacobians, gravity_frd_mps2: np.ndarray
 ) -> tuple[float, float]:
-    """Generalised forces (hip, knee) of the leg's own weight: the w_s of SPEC §5."""
+    """Generalised forces (hip, knee) of the leg's own weight: the w_s of SPEC §5.
+
+    Each body's weight m·g on the Jacobian row of its centre, g·(u × (p − pivot)) with
+    u = ±ŷ: only the x and z components enter (the leg lies in a body x-z plane)."""
     leg = vehicle.leg
-    upper = 0.5 * (jac.hip_m + jac.knee_m)
-    lower = 0.5 * (jac.knee_m + jac.centre_m)
-    g = gravity_frd_mps2
-    hip = (
-        leg.upper_mass_kg * g @ jac.d_dalpha(upper)
-        + leg.lower_mass_kg * g @ jac.d_dalpha(lower)
-        + vehicle.wheel.mass_kg * g @ jac.d_dalpha(jac.centre_m)
+    gx, gz = float(gravity_frd_mps2[0]), float(gravity_frd_mps2[2])
+    hx, hz = float(jac.hip_m[0]), float(jac.hip_m[2])
+    kx, kz = float(jac.knee_m[0]), float(jac.knee_m[2])
+    cx, cz = float(jac.centre_m[0]), float(jac.centre_m[2])
+    ux, uz = 0.5 * (hx + kx), 0.5 * (hz + kz)  # upper link's centre
+    lx, lz = 0.5 * (kx + cx), 0.5 * (kz + cz)  # lower link's centre
+    m_u, m_l, m_w = leg.upper_mass_kg, leg.lower_mass_kg, vehicle.wheel.mass_kg
+    s = jac.x_sign
+    hip = s * (
+        m_u * (gx * (uz - hz) - gz * (ux - hx))
+        + m_l * (gx * (lz - hz) - gz * (lx - hx))
+        + m_w * (gx * (cz - hz) - gz * (cx - hx))
     )
-    knee = leg.lower_mass_kg * g @ jac.d_dbeta(lower) + vehicle.wheel.mass_kg * g @ jac.d_dbeta(
-        jac.centre_m
-    )
-    return float(hip), float(knee)
+    knee = -s * (m_l * (gx * (lz - kz) - gz * (lx - kx)) + m_w * (gx * (cz - kz) - gz * (cx - kx)))
+    return hip, knee
 
 
 def knee_spring_torque_nm(vehicle: VehicleParams, leg: LegState) -> float:

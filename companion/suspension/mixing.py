@@ -35,6 +35,7 @@ in load space (x = normal loads, outputs = hip torques).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
@@ -139,9 +140,11 @@ def _warp_interval(
     fixed: np.ndarray, warp: np.ndarray, lo: np.ndarray, hi: np.ndarray
 ) -> tuple[float, float] | None:
     """The warp amounts c with lo ≤ fixed + c·warp ≤ hi, or None."""
-    c_lo, c_hi = -np.inf, np.inf
+    c_lo, c_hi = -math.inf, math.inf
     eps = 1e-9
-    for x, wv, lo_i, hi_i in zip(fixed, warp, lo, hi, strict=True):
+    # Python floats: the same IEEE arithmetic as numpy's scalars, without their overhead.
+    rows = zip(fixed.tolist(), warp.tolist(), lo.tolist(), hi.tolist(), strict=True)
+    for x, wv, lo_i, hi_i in rows:
         if abs(wv) < 1e-12:
             if x < lo_i - eps or x > hi_i + eps:
                 return None
