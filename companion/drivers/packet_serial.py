@@ -87,13 +87,26 @@ WRITE_PAYLOAD_BYTES: dict[int, int] = {
 }
 
 
-def crc16(data: bytes | bytearray, crc: int = 0) -> int:
-    """CRC16/XModem of `data`, continuing from `crc` (the manual's routine, bit by bit)."""
+def _crc16_bitwise(data: bytes | bytearray, crc: int = 0) -> int:
+    """CRC16/XModem, the manual's routine bit by bit: the definition the table is built from."""
     for byte in data:
         crc ^= byte << 8
         for _ in range(8):
             crc = ((crc << 1) ^ 0x1021) if crc & 0x8000 else (crc << 1)
             crc &= 0xFFFF
+    return crc
+
+
+# CRC of each high byte over eight shifts: one lookup per byte instead of eight steps (13
+# packets a tick, each CRC'd on the way out and back).
+_CRC_TABLE = tuple(_crc16_bitwise(bytes((b,))) for b in range(256))
+
+
+def crc16(data: bytes | bytearray, crc: int = 0) -> int:
+    """CRC16/XModem of `data`, continuing from `crc` (poly 0x1021, seed 0, MSB first)."""
+    table = _CRC_TABLE
+    for byte in data:
+        crc = ((crc << 8) & 0xFFFF) ^ table[(crc >> 8) ^ byte]
     return crc
 
 
