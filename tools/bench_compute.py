@@ -12,7 +12,9 @@ timed, with `time.perf_counter` (benchmark code may read it).
 The machine is shared, so the same process also times a fixed reference workload (pure
 Python float arithmetic, the kind the cores do) interleaved with the ticks, one every
 `REFERENCE_EVERY_TICKS`; `tick_per_reference` (median over median) is the figure that
-carries from one machine, or one load, to another.
+carries from one machine, or one load, to another. Each stage's median is reported too
+(`<stage>_median_us` for estimator, drive, suspension, traction), so a change shows where
+it landed.
 """
 
 from __future__ import annotations
@@ -67,6 +69,7 @@ __all__ = ["reference_us", "tick_figures"]
 BATTERY_V = 23.0
 REFERENCE_REPEATS = 200
 REFERENCE_EVERY_TICKS = 20  # interleaved, so both see the same load on a shared machine
+STAGES = ("estimator", "drive", "suspension", "traction")  # in tick order
 
 
 @dataclass(frozen=True)
@@ -164,6 +167,7 @@ def tick_figures(ticks: int, seed: int = 0) -> dict[str, object]:
     wheel_torque = {w: 0.0 for w in Wheel}
     goal = Goal(GoalKind.DRIVE, (200.0, 200.0), (0.0, 0.0), 0.5, 0.15, True)
     times: list[float] = []
+    stages: dict[str, list[float]] = {name: [] for name in STAGES}
     reference: list[float] = []
     for k, d in enumerate(data):
         if k % REFERENCE_EVERY_TICKS == 0:
@@ -171,6 +175,7 @@ def tick_figures(ticks: int, seed: int = 0) -> dict[str, object]:
         tr = d.truth
         t0 = time.perf_counter()
         status = run_tick(estimator, d.estimator)
+        t1 = time.perf_counter()
         nav = NavState(
             t_s=tr.t_s,
             valid=bool(status.aligned and status.position_ok),
@@ -183,6 +188,7 @@ def tick_figures(ticks: int, seed: int = 0) -> dict[str, object]:
             pitch_rad=tr.attitude.pitch_rad,
         )
         out = drive.step(ControlInputs(tr.t_s, dt_s, nav, goal, True, d.feedback, BATTERY_V))
+        t2 = time.perf_counter()
         legs = {
             w: LegState(
                 tr.legs[w].alpha_rad,
@@ -205,6 +211,7 @@ def tick_figures(ticks: int, seed: int = 0) -> dict[str, object]:
             vehicle,
             dt_s,
         )
+        t3 = time.perf_counter()
         spin = {w: tr.wheels[w].spin_rate_radps for w in Wheel}
         left, right = (
             out.signals.get("torque_left_nm", 0.0),
@@ -224,7 +231,10 @@ def tick_figures(ticks: int, seed: int = 0) -> dict[str, object]:
             dt_s,
         )
         wheel_torque = dict(t_out.wheel_torque_nm)
-        times.append(time.perf_counter() - t0)
+        t4 = time.perf_counter()
+        times.append(t4 - t0)
+        for name, dt in zip(STAGES, (t1 - t0, t2 - t1, t3 - t2, t4 - t3), strict=True):
+            stages[name].append(dt)
     us = np.array(times) * 1e6
     median = float(np.median(us))
     p99 = float(np.percentile(us, 99))
@@ -237,4 +247,5 @@ def tick_figures(ticks: int, seed: int = 0) -> dict[str, object]:
         "reference_us": ref,
         "tick_per_reference": median / ref,
         "p99_fraction_of_period": p99 * 1e-6 / dt_s,
+        **{f"{name}_median_us": statistics.median(v) * 1e6 for name, v in stages.items()},
     }
