@@ -211,15 +211,26 @@ class Bridge:
         # Only what select found readable is read: each needless read of an idle pty or
         # socket is a system call, and serve runs several times a tick.
         readable, _, _ = select.select(fds, [], [], max(timeout_s, 0.0))
-        self._receive_mavlink()
-        self.bus.serve(self.t_s, set(readable))
+        ready = set(readable)
+        with self.gcs.batch(), self.companion.batch():  # the pass's answers: one datagram
+            self._receive_mavlink(ready)
+        self.bus.serve(self.t_s, ready)
 
-    def _receive_mavlink(self) -> None:
+    def _receive_mavlink(self, readable: set[int] | None = None) -> None:
+        """Handle every message waiting; with `readable` (what a select just found), read only
+        those sockets. A link's receive drains its parser, so an unreadable socket holds no
+        whole message (a partial TCP frame completes only with new bytes, which wake it)."""
         for link in (self.gcs, self.companion):
-            for msg in link.receive():
-                self._dispatch(msg, link)
+            fd = link.fileno()
+            if readable is None or fd is None or fd in readable:
+                for msg in link.receive():
+                    self._dispatch(msg, link)
+            else:
+                link.refresh_signing()  # the signing timestamp follows time, read or not
         if self.drone is not None:
-            self.drone.receive()
+            drone_fd = self.drone.fileno()
+            if readable is None or drone_fd is None or drone_fd in readable:
+                self.drone.receive()
 
     def _wait_for_companion(self) -> None:
         """Serve until LS_DONE of the tick sent (or the lockstep timeout); LS_TICK again every
@@ -248,9 +259,10 @@ class Bridge:
             # A HEARTBEAT of the current state first: whenever the companion starts listening,
             # the first LS_TICK it hears comes after one, so its first tick sees the same.
             heartbeat = telemetry.build("HEARTBEAT", self._make_snapshot())
-            if heartbeat is not None:
-                self.companion.send(heartbeat)
-            self.companion.send(ls.tick_message(self.k, self.t_s))
+            with self.companion.batch():
+                if heartbeat is not None:
+                    self.companion.send(heartbeat)
+                self.companion.send(ls.tick_message(self.k, self.t_s))
             self.lockstep.sent(self.k, now_s)
 
     def _heartbeat_while_waiting(self) -> None:
@@ -282,18 +294,22 @@ class Bridge:
             self._next_gps_s += self.gps_period_s
         self.actuation.feed_back(self.plant, self.bus, self.battery.voltage_v)
         health = SensorHealth(int(self.gps.fix_type), self.battery.state.soc)
-        # Read what arrived during the physics first, so a slow step is never mistaken for a
-        # silent client by the protocol timers (mission retries, GCS failsafe).
-        self._receive_mavlink()
-        for reply in self.autopilot.update(t_s, health):
-            self.router.send_reply(reply.message)
-        self._snapshot = self._make_snapshot()
-        self.autopilot.snapshot = self._snapshot
-        self._send_telemetry()
-        if self.drone is not None:
-            self.drone.step(t_s)  # the drone's own telemetry goes out on its link
+        # Everything the tick sends on a link leaves in order as one datagram (links.py),
+        # LS_TICK last: a dozen system calls (and as many wake-ups of the companion) fewer.
+        with self.gcs.batch(), self.companion.batch():
+            # Read what arrived during the physics first, so a slow step is never mistaken for
+            # a silent client by the protocol timers (mission retries, GCS failsafe).
+            self._receive_mavlink()
+            for reply in self.autopilot.update(t_s, health):
+                self.router.send_reply(reply.message)
+            self._snapshot = self._make_snapshot()
+            self.autopilot.snapshot = self._snapshot
+            self._send_telemetry()
+            if self.drone is not None:
+                self.drone.step(t_s)  # the drone's own telemetry goes out on its link
+            if self.config.clock is ClockMode.LOCKSTEP:
+                self.companion.send(ls.tick_message(self.k, t_s))
         if self.config.clock is ClockMode.LOCKSTEP:
-            self.companion.send(ls.tick_message(self.k, t_s))
             self.lockstep.sent(self.k, self.wall.now_s())
 
     def _wheel_duty(self) -> dict[Wheel, float]:

@@ -6,12 +6,20 @@ as system 1 component 1, with its own telemetry schedule. The `Router` learns wh
 target, go to every other link; targeted messages go to the link their target was heard on;
 messages for the autopilot itself (1, 1) are not forwarded. Forwarded packets keep their
 original bytes (source ids and sequence numbers).
+
+Several frames may share one UDP datagram: MAVLink parsers read a datagram byte by byte
+(pymavlink, MAVSDK's receiver, the MAVLink C library), and ArduPilot's own UDP ports send their
+write buffer cut on frame boundaries (AP_HAL utility/packetise). Inside `Link.batch()` the
+frames the link sends are held and go out at the end, in order, as few datagrams as fit
+`DATAGRAM_MAX_BYTES`: one tick's telemetry and its LS_TICK are one system call, not a dozen.
 """
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import os
+from collections.abc import Iterator
 
 os.environ.setdefault("MAVLINK20", "1")  # before mavutil is imported (SPEC §13)
 
@@ -21,17 +29,56 @@ from pymavlink.dialects.v20 import common as mav
 from sitl_bridge.mavlink.signing import LinkGuard
 from sitl_bridge.mavlink.streams import Scheduler
 
-__all__ = ["AUTOPILOT_COMPONENT", "AUTOPILOT_SYSTEM", "Link", "LinkError", "Router"]
+__all__ = [
+    "AUTOPILOT_COMPONENT",
+    "AUTOPILOT_SYSTEM",
+    "DATAGRAM_MAX_BYTES",
+    "Link",
+    "LinkError",
+    "Router",
+    "datagrams",
+]
 
 log = logging.getLogger(__name__)
 
 AUTOPILOT_SYSTEM = 1
 AUTOPILOT_COMPONENT = mav.MAV_COMP_ID_AUTOPILOT1
 _SCHEMES = ("udpin:", "udpout:", "tcp:", "tcpin:")
+# The largest batch of frames sent as one datagram: an Ethernet MTU (1500 bytes) less the IPv4
+# and UDP headers (20 + 8), so a batch crosses a real network unfragmented.
+DATAGRAM_MAX_BYTES = 1472
 
 
 class LinkError(ValueError):
     """An endpoint URL the bridge cannot open."""
+
+
+class _FrameHold:
+    """Stands in for the connection as pymavlink's output file during a batch: pymavlink
+    still packs, numbers and signs each frame; only the write is held."""
+
+    def __init__(self) -> None:
+        self.frames: list[bytes] = []
+
+    def write(self, buf: bytes | bytearray) -> None:
+        self.frames.append(bytes(buf))
+
+
+def datagrams(frames: list[bytes], max_bytes: int = DATAGRAM_MAX_BYTES) -> list[bytes]:
+    """Whole frames, in order, joined into as few datagrams of at most `max_bytes` as fit
+    (a frame longer than that alone goes as its own datagram)."""
+    out: list[bytes] = []
+    current: list[bytes] = []
+    size = 0
+    for frame in frames:
+        if current and size + len(frame) > max_bytes:
+            out.append(b"".join(current))
+            current, size = [], 0
+        current.append(frame)
+        size += len(frame)
+    if current:
+        out.append(b"".join(current))
+    return out
 
 
 class Link:
@@ -55,6 +102,8 @@ class Link:
         self.received = 0
         self.bad_data = 0  # frames that failed framing, CRC or signature
         self.guard: LinkGuard | None = None
+        self._hold: _FrameHold | None = None
+        self.datagrams_sent = 0
 
     def guard_with(self, guard: LinkGuard) -> None:
         """Sign and check this link's traffic, and apply the GCS allow-list (signing.py)."""
@@ -68,11 +117,15 @@ class Link:
         except (OSError, ValueError):
             return None
 
+    def refresh_signing(self) -> None:
+        """Move the outgoing signing timestamp on with time (signing.py), if this link signs."""
+        if self.guard is not None:
+            self.guard.refresh()
+
     def receive(self) -> list[mav.MAVLink_message]:
         """Every message waiting (non-blocking); bad packets are dropped and counted."""
         out: list[mav.MAVLink_message] = []
-        if self.guard is not None:
-            self.guard.refresh()
+        self.refresh_signing()
         while True:
             try:
                 msg = self._conn.recv_msg()
@@ -102,13 +155,42 @@ class Link:
             self._conn.mav.send(msg)
         except OSError as exc:
             log.debug("%s link send: %s", self.name, exc)
+        else:
+            if self._hold is None:
+                self.datagrams_sent += 1
 
     def forward(self, msg: mav.MAVLink_message) -> None:
         """Send another node's packet unchanged."""
+        if self._hold is not None:
+            self._hold.frames.append(bytes(msg.get_msgbuf()))
+            return
+        self._write(bytes(msg.get_msgbuf()))
+
+    @contextlib.contextmanager
+    def batch(self) -> Iterator[None]:
+        """Hold what is sent and forwarded inside, then send it in order, in as few datagrams
+        as fit (module doc). Nested batches join the outer one."""
+        if self._hold is not None:
+            yield
+            return
+        hold = _FrameHold()
+        mav_out = self._conn.mav
+        own_file = mav_out.file
+        self._hold, mav_out.file = hold, hold
         try:
-            self._conn.write(msg.get_msgbuf())
+            yield
+        finally:
+            self._hold, mav_out.file = None, own_file
+            for datagram in datagrams(hold.frames):
+                self._write(datagram)
+
+    def _write(self, data: bytes) -> None:
+        try:
+            self._conn.write(data)
         except OSError as exc:
-            log.debug("%s link forward: %s", self.name, exc)
+            log.debug("%s link write: %s", self.name, exc)
+        else:
+            self.datagrams_sent += 1
 
     def close(self) -> None:
         self._conn.close()

@@ -43,6 +43,7 @@ __all__ = ["RoboClawBus", "UnitFault"]
 log = logging.getLogger(__name__)
 
 _READS = frozenset(c for c in Cmd if c not in WRITE_PAYLOAD_BYTES)
+_READ_BYTES = 4096  # per read of a pty: a tick's traffic on one port is a few dozen bytes
 
 
 @dataclass
@@ -166,20 +167,22 @@ class RoboClawBus:
 
     @staticmethod
     def _drain(p: _Pty) -> bytes:
+        """Everything waiting on the pty. One read takes it all unless it fills the buffer:
+        a short read means the pty is empty, so no second system call is made to hear so."""
         chunks = []
         while True:
             try:
-                chunk = os.read(p.master_fd, 4096)
+                chunk = os.read(p.master_fd, _READ_BYTES)
             except BlockingIOError:
                 break
             except OSError as exc:
                 if exc.errno == errno.EIO:  # no client has the slave open
                     break
                 raise
-            if not chunk:
-                break
             chunks.append(chunk)
-        return b"".join(chunks)
+            if len(chunk) < _READ_BYTES:
+                break
+        return chunks[0] if len(chunks) == 1 else b"".join(chunks)
 
     @staticmethod
     def _write(p: _Pty, data: bytes) -> None:
