@@ -89,23 +89,50 @@ def leg_effectiveness(
     pseudo-inverse is P itself, and B's null space is Pᵀ's: the warp, here the generalised
     cross product of Pᵀ's three rows. Closed forms of what `allocate` would otherwise get
     from three singular value decompositions per tick."""
-    plate = np.array(
-        [[1.0, contacts_frd_m[w][0] - com_frd_m[0], -(contacts_frd_m[w][1] - com_frd_m[1])]
-         for w in _WHEELS]
-    )  # fmt: skip
-    per_alpha = np.array(
-        [float(-normal_frd @ jacobians[w].d_dalpha(jacobians[w].centre_m)) for w in _WHEELS]
-    )
-    # A leg standing straight over its wheel cannot raise its corner by turning: bound the
-    # slope so the inverse stays finite (keeping its sign); the joint range then limits it.
-    sign = np.where(per_alpha >= 0.0, 1.0, -1.0)
-    per_alpha = sign * np.maximum(np.abs(per_alpha), _MIN_SLOPE_M_PER_RAD)
+    # Python floats for the 4×3 and 3×3 algebra: numpy's per-call cost dwarfs the arithmetic.
+    com_x, com_y = float(com_frd_m[0]), float(com_frd_m[1])
+    plate = [
+        (1.0, float(contacts_frd_m[w][0]) - com_x, -(float(contacts_frd_m[w][1]) - com_y))
+        for w in _WHEELS
+    ]
+    n_x, n_z = float(normal_frd[0]), float(normal_frd[2])
+    per_alpha = []
+    for w in _WHEELS:
+        # −n·∂c/∂α, ∂c/∂α = x_sign·(c_z − h_z, 0, −(c_x − h_x)) (LegJacobians.d_dalpha)
+        j = jacobians[w]
+        c_x, c_z = float(j.centre_m[0]), float(j.centre_m[2])
+        h_x, h_z = float(j.hip_m[0]), float(j.hip_m[2])
+        slope = -j.x_sign * (n_x * (c_z - h_z) - n_z * (c_x - h_x))
+        # A leg standing straight over its wheel cannot raise its corner by turning: bound
+        # the slope so the inverse stays finite (keeping its sign); the joint range then
+        # limits it.
+        bounded = max(abs(slope), _MIN_SLOPE_M_PER_RAD)
+        per_alpha.append(bounded if slope >= 0.0 else -bounded)
+    plate_t = np.array(plate).T
     return Effectiveness(
-        matrix=np.linalg.solve(plate.T @ plate, plate.T),
-        lever_m=-1.0 / per_alpha,
+        matrix=_solve_normal_equations(plate),
+        lever_m=np.array([-1.0 / v for v in per_alpha]),
         offset_nm=np.array([alpha_rad[w] for w in _WHEELS]),
-        inverse=plate,
-        warp=null_vector_3x4(plate.T),
+        inverse=plate_t.T,
+        warp=null_vector_3x4(plate_t),
+    )
+
+
+def _solve_normal_equations(plate: list[tuple[float, float, float]]) -> np.ndarray:
+    """(PᵀP)⁻¹Pᵀ of a full-column-rank 4×3 P, the 3×3 inverse by its adjugate."""
+    m = [[sum(r[a] * r[b] for r in plate) for b in range(3)] for a in range(3)]
+    cof = [
+        [
+            m[(a + 1) % 3][(b + 1) % 3] * m[(a + 2) % 3][(b + 2) % 3]
+            - m[(a + 1) % 3][(b + 2) % 3] * m[(a + 2) % 3][(b + 1) % 3]
+            for b in range(3)
+        ]
+        for a in range(3)
+    ]
+    det = m[0][0] * cof[0][0] + m[0][1] * cof[0][1] + m[0][2] * cof[0][2]
+    # m is symmetric, so its inverse is cofᵀ/det = cof/det.
+    return np.array(
+        [[sum(cof[a][k] * r[k] for k in range(3)) / det for r in plate] for a in range(3)]
     )
 
 
@@ -158,6 +185,13 @@ def _warp_interval(
     return c_lo, max(c_lo, c_hi)
 
 
+def _four(bound: float | np.ndarray) -> np.ndarray:
+    """A bound for each of the four outputs, from one for all or one each."""
+    if isinstance(bound, np.ndarray):
+        return np.broadcast_to(bound.astype(float), (4,))
+    return np.full(4, float(bound))
+
+
 def allocate(
     eff: Effectiveness,
     base_loads_n: np.ndarray,
@@ -175,8 +209,8 @@ def allocate(
     b_mat = eff.matrix
     pinv = np.linalg.pinv(b_mat) if eff.inverse is None else eff.inverse
     warp = np.linalg.svd(b_mat)[2][-1] if eff.warp is None else eff.warp
-    out_lo = np.broadcast_to(np.asarray(output_lo, dtype=float), (4,))
-    out_hi = np.broadcast_to(np.asarray(output_hi, dtype=float), (4,))
+    out_lo = _four(output_lo)
+    out_hi = _four(output_hi)
     # lo ≤ offset − lever·x ≤ hi  →  x between (offset − hi) / lever and (offset − lo) / lever.
     a = (eff.offset_nm - out_hi) / eff.lever_m
     b = (eff.offset_nm - out_lo) / eff.lever_m
@@ -207,11 +241,13 @@ def allocate(
     interval = _warp_interval(fixed, warp, lo, hi)
     c = 0.0 if interval is None else float(np.clip(0.0, interval[0], interval[1]))
     loads = fixed + c * warp
-    torques = np.clip(eff.torques_nm(loads), out_lo, out_hi)
+    torques = np.minimum(np.maximum(eff.torques_nm(loads), out_lo), out_hi)
     span = 1e-6 * np.maximum(np.abs(out_hi - out_lo), 1e-9)
     saturated = tuple(
-        bool(tq <= lo_i + sp or tq >= hi_i - sp)
-        for tq, lo_i, hi_i, sp in zip(torques, out_lo, out_hi, span, strict=True)
+        tq <= lo_i + sp or tq >= hi_i - sp
+        for tq, lo_i, hi_i, sp in zip(
+            torques.tolist(), out_lo.tolist(), out_hi.tolist(), span.tolist(), strict=True
+        )
     )
     achieved = b_mat @ (loads - scales[0] * directions[0])
     return Allocation(
