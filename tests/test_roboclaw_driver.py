@@ -326,3 +326,44 @@ def test_two_units_sharing_one_port(clock: MonotonicClock, tmp_path: Path) -> No
                 assert bus.unit("wheels_front", 0x81).m1.duty == pytest.approx(0.1, abs=1e-4)
         finally:
             actuators.close()
+
+
+def test_replies_left_unread_by_a_failed_round_are_not_taken_for_the_next(
+    served: tuple[RoboClawBus, ServeThread], wiring: WiringParams, clock: MonotonicClock
+) -> None:
+    """A timeout on the first port of a round leaves the other ports' answers unread; the
+    next exchange on each of them flushes its input first, so no reply of the failed round is
+    read as the answer to the next."""
+    bus, th = served
+    no_retry = replace(wiring, link=replace(LINK, retries=0))
+    actuators = RoboClawActuators.open(
+        no_retry.with_devices(bus.ports()), load_vehicle(), clock, serial_timeout_s=0.5
+    )
+    try:
+        first_port, first_address = next(iter(actuators._units))
+        with th.lock:
+            for actuator in wiring.actuators:
+                bus.set_feedback(actuator, 10 * int(actuator.wheel), 0, 0.0)
+            bus.inject_fault(first_port, first_address, UnitFault(silent=True, frames=1))
+        with pytest.raises(RoboClawTimeout):
+            actuators.read_feedback()
+        time.sleep(0.05)  # every unread answer of that round is in its port's buffer now
+        with th.lock:
+            for actuator in wiring.actuators:
+                bus.set_feedback(actuator, 1000 + int(actuator.wheel), 0, 0.0)
+        feedback = actuators.read_feedback()
+        assert {a: fb.position_counts for a, fb in feedback.items()} == {
+            a: 1000 + int(a.wheel) for a in wiring.actuators
+        }
+    finally:
+        actuators.close()
+
+
+def test_crc16_table_matches_the_manuals_bitwise_routine() -> None:
+    from companion.drivers.packet_serial import _crc16_bitwise, crc16
+
+    rng = __import__("random").Random(5)
+    for _ in range(500):
+        data = bytes(rng.randrange(256) for _ in range(rng.randrange(0, 40)))
+        seed = rng.randrange(0x10000)
+        assert crc16(data, seed) == _crc16_bitwise(data, seed)
