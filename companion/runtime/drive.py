@@ -28,7 +28,7 @@ from companion.geometry import Wheel
 from companion.guidance.core import GuidanceCore, GuidanceInputs
 from companion.mission.goal import GoalKind
 from companion.params.vehicle import VehicleParams
-from companion.params.wiring import Actuator, ActuatorKind
+from companion.params.wiring import Actuator
 from companion.runtime.chassis import CHASSIS_SIGNALS, ChassisLoop
 from companion.runtime.pipeline import ControlInputs, ControlOutput
 from companion.suspension import SuspensionOutputs, SuspensionParams
@@ -85,7 +85,8 @@ class DrivePipeline:
         self._motion = MotionController(control(), vehicle)
         self._chassis = ChassisLoop(vehicle, suspension, traction)
         self._legs_on = False
-        self._actuators = tuple(Actuator.wheel_motor(w) for w in Wheel) + tuple(
+        self._wheel_actuators = tuple((w, Actuator.wheel_motor(w)) for w in Wheel)
+        self._actuators = tuple(a for _, a in self._wheel_actuators) + tuple(
             Actuator.leg_motor(w) for w in Wheel
         )
 
@@ -97,7 +98,7 @@ class DrivePipeline:
         return {a: 0.0 for a in self._actuators}
 
     def _legs(
-        self, inputs: ControlInputs, battery_v: float
+        self, inputs: ControlInputs, battery_v: float, spin: dict[Wheel, float]
     ) -> tuple[SuspensionOutputs | None, dict[Actuator, float], tuple[str, ...]]:
         """The suspension's step and leg duties, or none (legs off, no sensors, no params)."""
         if not self._chassis.has_suspension:
@@ -118,7 +119,7 @@ class DrivePipeline:
             inputs.knee_beta_rad,
             inputs.knee_t_s,
             inputs.dt_s,
-            self._spin(inputs),
+            spin,
         )
         if out is None:
             return None, {}, ("no leg sensors: suspension off",)
@@ -129,7 +130,7 @@ class DrivePipeline:
         battery = inputs.battery_v if inputs.battery_v > 0.0 else self._battery_v
         if goal.kind is GoalKind.IDLE or not nav.valid:
             self._chassis.stopped()
-            _, leg_duties, faults = self._legs(inputs, battery)
+            _, leg_duties, faults = self._legs(inputs, battery, self._spin(inputs))
             duties = self._zero()
             duties.update(leg_duties)
             return ControlOutput(duties, self._chassis.signals(), GCS_SIGNALS, faults=faults)
@@ -177,7 +178,7 @@ class DrivePipeline:
             nav.yaw_rate_radps,
             inputs.dt_s,
         )
-        _, leg_duties, faults = self._legs(inputs, battery)
+        _, leg_duties, faults = self._legs(inputs, battery, spin)
         duties_by_wheel = wheel_duties(self._vehicle.wheel_motor, torque, spin, battery)
         duties = self._zero()
         duties.update(leg_duties)
@@ -210,8 +211,8 @@ class DrivePipeline:
         r = self._vehicle.wheel.radius_m
         c = self._vehicle.half_track_m
         v, w = inputs.nav.forward_speed_mps, inputs.nav.yaw_rate_radps
-        for wheel in Wheel:
-            fb = inputs.feedback.get(Actuator(ActuatorKind.WHEEL, wheel))
+        for wheel, actuator in self._wheel_actuators:
+            fb = inputs.feedback.get(actuator)
             if fb is not None and math.isfinite(fb.speed_radps):
                 spin[wheel] = fb.speed_radps
             else:
