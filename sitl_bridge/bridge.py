@@ -204,7 +204,8 @@ class Bridge:
 
     def serve(self, timeout_s: float) -> None:
         """Wait up to timeout_s for input, then handle everything waiting."""
-        fds = [fd for fd in (self.gcs.fileno(), self.companion.fileno()) if fd is not None]
+        link_fds = [self.gcs.fileno(), self.companion.fileno()]
+        fds = [fd for fd in link_fds if fd is not None]
         fds += self.bus.fds()
         drone_fd = self.drone.fileno() if self.drone is not None else None
         fds += [drone_fd] if drone_fd is not None else []
@@ -212,8 +213,11 @@ class Bridge:
         # socket is a system call, and serve runs several times a tick.
         readable, _, _ = select.select(fds, [], [], max(timeout_s, 0.0))
         ready = set(readable)
-        with self.gcs.batch(), self.companion.batch():  # the pass's answers: one datagram
-            self._receive_mavlink(ready)
+        if any(fd is None or fd in ready for fd in link_fds):
+            with self.gcs.batch(), self.companion.batch():  # the pass's answers: one datagram
+                self._receive_mavlink(ready)
+        else:
+            self._receive_mavlink(ready)  # nothing to read: the signing clocks, the drone
         self.bus.serve(self.t_s, ready)
 
     def _receive_mavlink(self, readable: set[int] | None = None) -> None:
