@@ -195,7 +195,7 @@ def test_reports_yaw_rate_and_ground_velocity() -> None:
     assert fields["yaw_rate_radps"] == status.yaw_rate_radps
     assert fields["p22"] == status.covariance[S.YAW][S.YAW]
     assert "odometry_test_ratio" in fields and "gps_pos_innov1" in fields
-    moving = Estimator(defaults(EstimationParams), HOME)
+    moving = Estimator(params(), HOME)  # wheels that read true
     Rover(moving, yaw_rad=math.radians(60.0), speed_mps=0.4).run(10.0)
     vn, ve = moving.status().vel_ne_mps
     assert (vn, ve) == pytest.approx((0.2, 0.4 * math.sin(math.radians(60.0))), abs=0.01)

@@ -59,12 +59,13 @@ def test_standing_still_leaves_the_odometry_scale_alone() -> None:
     """h = v(1 + k) linearised at a small speed error moves k towards -1 at every update; the
     filter must not learn a scale from wheels that do not turn (in SITL this walked k from 0
     to -0.13 before the start, and the rover then ran 1.5 m past its goal)."""
-    prior = defaults(EstimationParams).health.init_odometry_scale_sigma
-    k, sigma = _scale_after_standing(Estimator(defaults(EstimationParams), HOME), 30.0, seed=4)
+    # An uncalibrated rover (k from 0, σ 0.15): the widest prior, the strongest pull.
+    uncalibrated = {"init_odometry_scale_error": 0.0, "init_odometry_scale_sigma": 0.15}
+    k, sigma = _scale_after_standing(Estimator(params(health=uncalibrated), HOME), 30.0, seed=4)
     assert abs(k) < 0.01
-    assert sigma == pytest.approx(prior, rel=0.02)
+    assert sigma == pytest.approx(0.15, rel=0.02)
     # The same with the scale fused at any speed: the bilinear bias shows.
-    naive = Estimator(params(odometry={"scale_min_speed_mps": 0.0}), HOME)
+    naive = Estimator(params(health=uncalibrated, odometry={"scale_min_speed_mps": 0.0}), HOME)
     k_naive, _ = _scale_after_standing(naive, 30.0, seed=4)
     assert k_naive < -0.03
 

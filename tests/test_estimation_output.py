@@ -47,7 +47,7 @@ def _moved(
         t_s=s.t_s + dt_s,
         north_m=s.north_m + north_m,
         yaw_rad=math.remainder(s.yaw_rad + yaw_rad, 2.0 * math.pi),
-        corrections=(c[0] + correction_north_m, c[1], c[2] + correction_yaw_rad, c[3]),
+        corrections=(c[0] + correction_north_m, c[1], c[2] + correction_yaw_rad),
     )
 
 
@@ -57,6 +57,7 @@ def test_a_correction_reaches_the_output_as_a_first_order_lag() -> None:
     s = _moved(s, DT_S, north_m=1.0, correction_north_m=1.0)  # a fix moved the filter 1 m
     state, out = output_step(state, s, TAU)
     assert out.north_m - (s.north_m - 1.0) == pytest.approx(1.0 - math.exp(-DT_S / 0.5))
+    assert out.speed_mps == s.speed_mps  # the speed is the filter's (its corrections: a stream)
     for _ in range(round(0.5 / DT_S) - 1):  # one time constant in all
         s = _moved(s, DT_S)
         state, out = output_step(state, s, TAU)

@@ -24,7 +24,12 @@ ACCEL_MPS2 = 0.5
 
 
 def params(**sections: dict[str, object]) -> EstimationParams:
+    """The defaults with `sections` changed, and the odometry calibrated for the scripted
+    `Rover`, whose wheels read true (k = 0, where the defaults hold the PyBullet sand's)."""
     base = defaults(EstimationParams)
+    base = dataclasses.replace(
+        base, health=dataclasses.replace(base.health, init_odometry_scale_error=0.0)
+    )
     changes = {
         name: dataclasses.replace(getattr(base, name), **values)
         for name, values in sections.items()

@@ -16,10 +16,10 @@ Flow, all in the companion's clock:
   covariance (EKF3's GLITCH_RAD / retry timeout logic).
 - `fuse_odometry(odo)` fuses the slip-corrected encoder speed with a noise that grows with
   slip and skid; standing still it also fuses zero yaw rate to learn the gyro bias.
-- `fuse_attitude(att)` takes the autopilot's tilt for the prediction and its yaw to
-  initialise (or, with `heading.use: fuse`, as a measurement).
-- `status()`, once per tick: above `health.max_horizontal_sigma_m` the position is not fit
-  to navigate, until the uncertainty is below `health.resume_horizontal_sigma_m`.
+- `fuse_attitude(att)`: the autopilot's tilt for the prediction, its yaw to initialise (or,
+  with `heading.use: fuse`, as a measurement). The odometry scale starts at its calibration.
+- `status()`, once per tick: above `health.max_horizontal_sigma_m` the position is unfit to
+  navigate until the uncertainty is below `health.resume_horizontal_sigma_m`.
 """
 
 from __future__ import annotations
@@ -321,7 +321,7 @@ class Estimator:
         h = self._p.health
         sigma_b2 = self._p.gps.bias_sigma_m**2
         x = np.zeros(DIM_X)
-        x[S.NORTH], x[S.EAST] = z_pos
+        x[S.NORTH], x[S.EAST], x[S.ODO_SCALE] = z_pos[0], z_pos[1], h.init_odometry_scale_error
         x[S.YAW] = att.yaw_rad if att is not None and heading.use != "off" else 0.0
         P = np.zeros((DIM_X, DIM_X))
         # z = p + β: the position inherits the receiver's drift variance, anti-correlated.

@@ -78,7 +78,7 @@ class S(IntEnum):
 
 DIM_X = len(S)
 # The states the controllers read, in `EstimatorStatus.corrections` order (output.py).
-OUTPUT_STATES = (S.NORTH, S.EAST, S.YAW, S.SPEED)
+OUTPUT_STATES = (S.NORTH, S.EAST, S.YAW)
 
 
 @dataclass(frozen=True)

@@ -18,12 +18,21 @@ the filter's state minus the part of its recent corrections not yet passed on,
 
     output = x - λ,   λ(k) = (λ(k-1) + Δc(k)) · exp(-Δt/τ)
 
-where Δc(k) is what the measurement updates changed in (north, east, yaw, speed) since the last
-tick. The prediction (gyro, accelerometer: smooth) reaches the output at once, the corrections
-as a first-order lag of time constant τ (`output.time_constant_s`): the complementary split of
+where Δc(k) is what the measurement updates changed in north, east and yaw since the last tick.
+The prediction (gyro, accelerometer: smooth) reaches the output at once, the corrections as a
+first-order lag of time constant τ (`output.time_constant_s`): the complementary split of
 EKF3, high frequencies from the inertial propagation, low ones from the measurements. The
 filter's own state, covariance, gating and its NAMED_VALUE_FLOAT are untouched; only what the
 controllers and the run log read is smoothed.
+
+The speed is handed through as the filter has it. Its corrections are not 5 Hz steps but a
+steady stream: the 50 Hz odometry takes out, tick after tick, what the accelerometer's
+integration adds (its bias not yet learned, the pitch of the rocking chassis). A lag turns a
+steady stream into a steady offset, λ = rate × τ: on the PyBullet thesis run a lagged speed
+read 0.007-0.03 m/s above the filter's, and the rover, held at 0.5 m/s on it, drove 1.5-6 %
+slow. EKF3 takes such offsets out with an integral term in its tracking loop; position and yaw
+here have no steady stream once the filter has converged (their lag averages out within 2 cm
+and 0.4° over the run), so the plain lag serves them.
 
 A position reset of the filter (a glitch accepted, `Estimator._reset_position`) is not a
 correction to smooth: as EKF3 moves its output states by a reset's delta at once, it reaches
@@ -41,15 +50,15 @@ from companion.frames import wrap_pi
 
 __all__ = ["OutputEstimate", "OutputState", "output_start", "output_step"]
 
-Quad = tuple[float, float, float, float]  # north_m, east_m, yaw_rad, speed_mps
-_ZERO: Quad = (0.0, 0.0, 0.0, 0.0)
+Triple = tuple[float, float, float]  # north_m, east_m, yaw_rad
+_ZERO: Triple = (0.0, 0.0, 0.0)
 
 
 @dataclass(frozen=True)
 class OutputState:
     t_s: float
-    lag: Quad  # filter minus output: corrections not yet passed on (N, E, yaw, speed)
-    corrections_seen: Quad  # the filter's running correction sum at the last step
+    lag: Triple  # filter minus output: corrections not yet passed on (N, E, yaw)
+    corrections_seen: Triple  # the filter's running correction sum at the last step
 
 
 @dataclass(frozen=True)
@@ -60,7 +69,7 @@ class OutputEstimate:
     north_m: float
     east_m: float
     yaw_rad: float  # clockwise from north, (-π, π]
-    speed_mps: float  # along the body x axis
+    speed_mps: float  # along the body x axis: the filter's
     lag_m: float  # horizontal distance between the output and the filter's position
 
     @property
@@ -85,18 +94,18 @@ def output_step(
     delta = [now - before for now, before in zip(seen, state.corrections_seen, strict=True)]
     delta[2] = wrap_pi(delta[2])
     lag = [(old + d) * keep for old, d in zip(state.lag, delta, strict=True)]
-    new = OutputState(status.t_s, (lag[0], lag[1], lag[2], lag[3]), seen)
+    new = OutputState(status.t_s, (lag[0], lag[1], lag[2]), seen)
     out = OutputEstimate(
         t_s=status.t_s,
         north_m=status.north_m - lag[0],
         east_m=status.east_m - lag[1],
         yaw_rad=wrap_pi(status.yaw_rad - lag[2]),
-        speed_mps=status.speed_mps - lag[3],
+        speed_mps=status.speed_mps,
         lag_m=math.hypot(lag[0], lag[1]),
     )
     return new, out
 
 
-def _corrections(status: EstimatorStatus) -> Quad:
+def _corrections(status: EstimatorStatus) -> Triple:
     c = status.corrections
-    return (c[0], c[1], c[2], c[3]) if len(c) == 4 else _ZERO
+    return (c[0], c[1], c[2]) if len(c) == 3 else _ZERO

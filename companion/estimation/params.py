@@ -147,8 +147,15 @@ class HealthParams:
     init_accel_bias_sigma_mps2: float = number(
         0.2, "m/s^2", 0.0, 5.0, "initial accelerometer bias uncertainty"
     )
-    init_odometry_scale_sigma: float = number(
+    init_odometry_scale_error: float = number(
         0.15,
+        "",
+        -0.5,
+        0.5,
+        "odometry scale error k at the start: how fast the encoders read on this soil (calibrated)",
+    )
+    init_odometry_scale_sigma: float = number(
+        0.05,
         "",
         0.0,
         1.0,
@@ -159,7 +166,7 @@ class HealthParams:
 @dataclass(frozen=True)
 class OutputParams:
     time_constant_s: float = number(
-        0.5,
+        3.0,
         "s",
         0.0,
         5.0,

@@ -52,7 +52,7 @@ class EstimatorStatus:
     position_ok: bool  # navigation may use the position
     ready_to_start: bool  # position_ok and uncertainty below health.start_horizontal_sigma_m
     reason: str  # why not, for the operator; "" when ok
-    # Running sum of what the measurement updates changed in (north, east, yaw, speed) since
+    # Running sum of what the measurement updates changed in (north, east, yaw) since
     # alignment, resets left out: what the output predictor (output.py) feeds in gradually.
     corrections: tuple[float, ...] = ()
 

@@ -11,9 +11,17 @@
 # as if white: turn_noise_gain 1.0 (not the 0.2 a single sample's spread suggests) keeps 50
 # samples a second from outvoting the GPS velocity (PyBullet: the wheels' mean read 0.09 m/s
 # for 0.14 m/s in the final turn of the thesis scenario, 0.1 m of the error at the goal).
-# The controllers steer by the filter's state with its corrections fed in over
-# output.time_constant_s (EKF3's output predictor, EK3_TAU_OUTPUT 25 cs, clamped there to
-# 0.1-0.5 s): the 5 Hz GPS steps reach L1 as ramps. The NAMED_VALUE_FLOAT carry the filter's own.
+# The controllers steer by the filter's position and yaw with their corrections fed in over
+# output.time_constant_s (EKF3's output predictor, EK3_TAU_OUTPUT; 0.1-0.5 s there, for aircraft):
+# at 0.5 m/s a 5 Hz fix steps the position by 1-2 cm, as far as the rover moves between fixes
+# on its final approach, so the lag is longer here. PyBullet thesis run, seeds 1-3: at 0 s
+# (the filter's state) the rover pivoted on the goal chasing the estimate on two seeds, 41.4-44.8 s,
+# max roll 0.92-1.76 deg; at 0.5 s still on two; at 3 s (and the calibrated odometry scale) on
+# none: 40.4-41.8 s, max roll 0.43-0.49 deg.
+# The odometry scale starts at its calibration (health.init_odometry_scale_error): on the
+# PyBullet sand the slip-corrected wheels read 13-16 % fast (k after 30 s, seeds 1-3); from 0
+# the filter needed 15-20 s of GPS velocity to learn it, the speed estimate 3-9 % high meanwhile
+# and the rover as much slower. Calibrate it on the soil: k after a straight of 30 s or more.
 process:
   gyro_noise: 0.002  # [1e-06, 1] rad/s/sqrt(Hz); yaw-rate noise: gyro noise plus tilt and vibration
   accel_noise: 0.05  # [1e-05, 10] m/s^2/sqrt(Hz); forward acceleration noise, unmodelled terms included
@@ -60,6 +68,7 @@ health:
   init_speed_sigma_mps: 0.1  # [0.001, 10] m/s; initial speed uncertainty
   init_gyro_bias_sigma_degps: 0.5  # [0, 20] deg/s; initial gyro bias uncertainty
   init_accel_bias_sigma_mps2: 0.2  # [0, 5] m/s^2; initial accelerometer bias uncertainty
-  init_odometry_scale_sigma: 0.15  # [0, 1]; initial uncertainty of the slip-corrected odometry scale (wheels may read 10-15 % fast)
+  init_odometry_scale_error: 0.15  # [-0.5, 0.5]; odometry scale error k at the start: how fast the encoders read on this soil (calibrated)
+  init_odometry_scale_sigma: 0.05  # [0, 1]; initial uncertainty of the slip-corrected odometry scale (wheels may read 10-15 % fast)
 output:
-  time_constant_s: 0.5  # [0, 5] s; the filter's corrections reach the controllers with this lag (EK3_TAU_OUTPUT); 0: at once
+  time_constant_s: 3.0  # [0, 5] s; the filter's corrections reach the controllers with this lag (EK3_TAU_OUTPUT); 0: at once
