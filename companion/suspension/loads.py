@@ -157,6 +157,25 @@ def _kkt_solve(
         lifted.append(worst)
 
 
+def _accumulate(
+    h: list[float],
+    gz: list[float],
+    r0: float,
+    r1: float,
+    r2: float,
+    value: float,
+    sigma: float,
+) -> None:
+    """Add one soft row r·f = value (± sigma) to a wheel's normal-equation block: h += r rᵀ,
+    gz += r·value, both over sigma²."""
+    row = (r0 / sigma, r1 / sigma, r2 / sigma)
+    z = value / sigma
+    for a in range(3):
+        gz[a] += row[a] * z
+        for b in range(3):
+            h[3 * a + b] += row[a] * row[b]
+
+
 def estimate_loads(
     vehicle: VehicleParams,
     params: LoadParams,
@@ -208,19 +227,23 @@ def _estimate(
         for i, w in enumerate(_WHEELS)
     }
 
-    # Soft rows (Jᵀf = τ + w_s), each divided by its standard deviation.
-    rows: list[np.ndarray] = []
-    values: list[float] = []
+    # Soft rows (Jᵀf = τ + w_s), each divided by its standard deviation. Every row acts on
+    # one wheel's force alone, so the normal equations are block diagonal: per wheel a 3×3
+    # block Σ r rᵀ and a gradient Σ r z over its rows, accumulated in Python floats (a
+    # dozen 3-vectors a tick, where numpy's per-call cost would dwarf the arithmetic).
     beta_lo = vehicle.end_stop.beta_min_rad + params.end_stop_margin_rad
     beta_hi = vehicle.end_stop.beta_max_rad - params.end_stop_margin_rad
     radius = vehicle.wheel.radius_m
     use_knees = params.use_knee_springs
     use_hips = params.use_hip_torques and inputs.hip_torque_nm is not None
     use_wheels = params.use_wheel_torques and inputs.wheel_torque_nm is not None
+    n0, n1, n2 = float(n[0]), float(n[1]), float(n[2])
+    t0, t2 = float(t[0]), float(t[2])  # the tangent has no y component (t = n × ŷ)
+    row_count = 0
+    blocks: list[tuple[int, list[float], list[float]]] = []  # wheel, Σ r rᵀ (row-major), Σ r z
     for i, w in enumerate(_WHEELS) if (use_knees or use_hips or use_wheels) else ():
         leg = inputs.legs[w]
         jac = jacs[w]
-        p = contacts[w]
         hip_g, knee_g = gravity_torques_nm(vehicle, jac, -s)
         # Compaction resistance R t = −ρ g (n·f) t, g the smoothed sign of the wheel's travel,
         # acting at the centre c: a joint row J(p)·f gains (J(c) − J(p))·t · R, and the spin
@@ -232,37 +255,68 @@ def _estimate(
             None if inputs.wheel_torque_nm is None else inputs.wheel_torque_nm[w],
             max(0.0, float(closure_n[i])),
         )
-        resist = -params.rolling_resistance * g * n  # R = resist · f
-
-        def add(row3: np.ndarray, value: float, sigma: float, index: int = i) -> None:
-            row = np.zeros(12)
-            row[3 * index : 3 * index + 3] = row3 / sigma
-            rows.append(row)
-            values.append(value / sigma)
-
+        rr = -params.rolling_resistance * g
+        res0, res1, res2 = rr * n0, rr * n1, rr * n2  # R = resist · f
+        # A point carried by the leg moves with α as x_sign·(z − h_z, 0, −(x − h_x)) and with
+        # β as −x_sign·(z − k_z, 0, −(x − k_x)) (LegJacobians.d_dalpha, d_dbeta); between
+        # the centre c and the contact p the pivot cancels.
+        xs = jac.x_sign
+        px, pz = float(contacts[w][0]), float(contacts[w][2])
+        cx, cz = float(jac.centre_m[0]), float(jac.centre_m[2])
+        along = xs * ((cz - pz) * t0 - (cx - px) * t2)  # (J_α(c) − J_α(p))·t = −(J_β(c) − J_β(p))·t
+        h = [0.0] * 9
+        gz = [0.0] * 3
         if use_knees and beta_lo < leg.beta_rad < beta_hi:
             # Knee statics: contact moment + lower-link weight + spring = 0.
-            knee_row = (
-                jac.d_dbeta(p) + float((jac.d_dbeta(jac.centre_m) - jac.d_dbeta(p)) @ t) * resist
-            )
+            kx, kz = float(jac.knee_m[0]), float(jac.knee_m[2])
+            q = -along
             tau_spring = knee_spring_torque_nm(vehicle, leg)
-            add(knee_row, -tau_spring - knee_g, params.knee_sigma_nm)
-        if use_hips and inputs.hip_torque_nm is not None:
-            hip_row = (
-                jac.d_dalpha(p) + float((jac.d_dalpha(jac.centre_m) - jac.d_dalpha(p)) @ t) * resist
+            _accumulate(
+                h,
+                gz,
+                -xs * (pz - kz) + q * res0,
+                q * res1,
+                xs * (px - kx) + q * res2,
+                -tau_spring - knee_g,
+                params.knee_sigma_nm,
             )
-            add(hip_row, -inputs.hip_torque_nm[w] - hip_g, params.hip_sigma_nm)
+            row_count += 1
+        if use_hips and inputs.hip_torque_nm is not None:
+            hx, hz = float(jac.hip_m[0]), float(jac.hip_m[2])
+            _accumulate(
+                h,
+                gz,
+                xs * (pz - hz) + along * res0,
+                along * res1,
+                -xs * (px - hx) + along * res2,
+                -inputs.hip_torque_nm[w] - hip_g,
+                params.hip_sigma_nm,
+            )
+            row_count += 1
         if use_wheels and inputs.wheel_torque_nm is not None:
             # Wheel spin balance: drive torque = r × shear, the shear f·t − R.
             limit = drive_limit_nm[w]
             tau = max(-limit, min(limit, inputs.wheel_torque_nm[w]))
-            add((t - resist) * radius, tau, params.wheel_sigma_nm)
+            _accumulate(
+                h,
+                gz,
+                (t0 - res0) * radius,
+                -res1 * radius,
+                (t2 - res2) * radius,
+                tau,
+                params.wheel_sigma_nm,
+            )
+            row_count += 1
+        blocks.append((i, h, gz))
 
-    if rows:
-        m_mat = np.array(rows)
-        z_vec = np.array(values)
-        hessian = np.eye(12) / params.prior_sigma_n**2 + m_mat.T @ m_mat
-        forces = _kkt_solve(hessian, m_mat.T @ z_vec, a_mat, b_vec, n)
+    if row_count:
+        hessian = np.eye(12) / params.prior_sigma_n**2
+        gradient = np.zeros(12)
+        for i, h, gz in blocks:
+            k = slice(3 * i, 3 * i + 3)
+            hessian[k, k] += np.array(h).reshape(3, 3)
+            gradient[k] = gz
+        forces = _kkt_solve(hessian, gradient, a_mat, b_vec, n)
     else:
         # No measurement: the prior's scale cancels and the estimate is the closure itself.
         forces = closure
@@ -274,7 +328,7 @@ def _estimate(
         longitudinal_force_n={w: float(longitudinal[i]) for i, w in enumerate(_WHEELS)},
         ground_normal_frd=(float(n[0]), float(n[1]), float(n[2])),
         ride_height_m=geo.plane.ride_height_m,
-        measurement_rows=len(rows),
+        measurement_rows=row_count,
     )
     return estimate, closure_n
 
