@@ -359,7 +359,7 @@ def test_replies_left_unread_by_a_failed_round_are_not_taken_for_the_next(
         actuators.close()
 
 
-def test_crc16_table_matches_the_manuals_bitwise_routine() -> None:
+def test_crc16_matches_the_manuals_bitwise_routine() -> None:
     from companion.drivers.packet_serial import _crc16_bitwise, crc16
 
     rng = __import__("random").Random(5)

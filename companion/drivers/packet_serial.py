@@ -19,6 +19,7 @@ address, so this module is not RoboClaw-specific beyond the command numbers.
 
 from __future__ import annotations
 
+import binascii
 import struct
 from enum import IntEnum
 
@@ -88,7 +89,7 @@ WRITE_PAYLOAD_BYTES: dict[int, int] = {
 
 
 def _crc16_bitwise(data: bytes | bytearray, crc: int = 0) -> int:
-    """CRC16/XModem, the manual's routine bit by bit: the definition the table is built from."""
+    """CRC16/XModem, the manual's routine bit by bit: what `crc16` must equal."""
     for byte in data:
         crc ^= byte << 8
         for _ in range(8):
@@ -97,17 +98,11 @@ def _crc16_bitwise(data: bytes | bytearray, crc: int = 0) -> int:
     return crc
 
 
-# CRC of each high byte over eight shifts: one lookup per byte instead of eight steps (13
-# packets a tick, each CRC'd on the way out and back).
-_CRC_TABLE = tuple(_crc16_bitwise(bytes((b,))) for b in range(256))
-
-
 def crc16(data: bytes | bytearray, crc: int = 0) -> int:
-    """CRC16/XModem of `data`, continuing from `crc` (poly 0x1021, seed 0, MSB first)."""
-    table = _CRC_TABLE
-    for byte in data:
-        crc = ((crc << 8) & 0xFFFF) ^ table[(crc >> 8) ^ byte]
-    return crc
+    """CRC16/XModem of `data`, continuing from `crc` (poly 0x1021, seed 0, MSB first, no
+    reflection): the standard library's `binascii.crc_hqx` is exactly this CRC, in C (13
+    packets a tick are CRC'd on the way out and back)."""
+    return binascii.crc_hqx(data, crc)
 
 
 def _check_address(address: int) -> None:
