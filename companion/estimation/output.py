@@ -5,8 +5,11 @@ yaw) corrects the estimate by a step, centimetres of position and tenths of a de
 with the simulator's u-blox-class receiver (1.5 m white noise per axis). L1 turns a sideways
 step of the position into a step of the demanded yaw rate (a 5 cm step on the 0.68 m L1
 distance of the cruise is 4° of η, about 0.1 rad/s), and the rover answers each with a jerk of
-its wheels that rocks the chassis on its springs: on the PyBullet thesis run the raw state cost
-0.8° of roll and 1.8 s of weaving against the truth state.
+its wheels that rocks the chassis on its springs. On the final approach, where L1 shrinks to
+the distance left, a 1-2 cm step is as far as the rover moves between fixes: the goal jumps
+beside or behind it and guidance pivots on the spot to face it again. PyBullet thesis run,
+seeds 1-3, on the raw state: max roll 0.9-1.8° (0.36° on the truth state), a pivot on the
+goal on two seeds, 41.4-44.8 s (40.6 s); on this output (3 s): 0.43-0.49°, 40.4-41.8 s.
 
 ArduPilot's EKF3 does not hand its controllers the filter's state either: its output predictor
 (`calcOutputStates`) propagates a copy of the state with the latest IMU data and pulls it
@@ -31,8 +34,11 @@ integration adds (its bias not yet learned, the pitch of the rocking chassis). A
 steady stream into a steady offset, λ = rate × τ: on the PyBullet thesis run a lagged speed
 read 0.007-0.03 m/s above the filter's, and the rover, held at 0.5 m/s on it, drove 1.5-6 %
 slow. EKF3 takes such offsets out with an integral term in its tracking loop; position and yaw
-here have no steady stream once the filter has converged (their lag averages out within 2 cm
-and 0.4° over the run), so the plain lag serves them.
+here have no steady stream once the filter has converged (seed 2, from 30 s on: the lag within
+±6 cm and ±0.5°, zero on average), so the plain lag serves them. The price is paid while the
+filter still converges, the first ten seconds after the start: there the output trails the
+filter's corrections by up to 0.15 m, and over the whole run it is 0.35 m RMS from the truth
+where the filter is 0.31 m (seed 2); at the goal, where it counts, the two agree within 3 cm.
 
 A position reset of the filter (a glitch accepted, `Estimator._reset_position`) is not a
 correction to smooth: as EKF3 moves its output states by a reset's delta at once, it reaches
