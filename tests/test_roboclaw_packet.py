@@ -33,7 +33,6 @@ from companion.drivers.packet_serial import (
     split_reply,
     write_frame,
 )
-from sitl_bridge.roboclaw import framing
 from sitl_bridge.roboclaw.framing import PacketReceiver
 
 
@@ -64,17 +63,6 @@ def test_crc_matches_basicmicro_table_and_stdlib_on_random_packets() -> None:
 
 def test_crc_continues_over_chunks() -> None:
     assert crc16(b"56789", crc16(b"1234")) == crc16(b"123456789")
-
-
-def test_emulator_crc_and_replies_are_the_manuals_bit_for_bit() -> None:
-    # The emulator computes its CRCs in C (binascii); the driver keeps the manual's bit loop.
-    assert framing.crc16(b"123456789") == 0x31C3
-    rng = random.Random(20261213)
-    for _ in range(500):
-        data = bytes(rng.randrange(256) for _ in range(rng.randrange(0, 40)))
-        address, command = rng.randrange(0x80, 0x88), rng.randrange(256)
-        assert framing.crc16(data) == crc16(data) == _basicmicro_table_crc(data)
-        assert framing.reply_frame(address, command, data) == reply_frame(address, command, data)
 
 
 def test_duty_m1_half_forward_frame() -> None:

@@ -4,38 +4,20 @@ The controller knows each command's length from the command byte: a read is two 
 is two bytes, its data and two CRC bytes. A gap over 10 ms between two bytes of one packet
 discards what was received (manual, "Packet Timeout"); an unknown command discards the packet
 too (the real controller waits for bytes that never make sense and drops them on the gap).
-
-The CRC is CRC16/XModem (SPEC §13: poly 0x1021, init 0, MSB first, no reflection, no final
-XOR), which is exactly `binascii.crc_hqx(data, 0)`: the same value as the manual's bit loop
-(`companion.drivers.packet_serial.crc16`, checked in tests/test_roboclaw_packet.py), computed
-in C, since the emulator checks or appends one on every packet of every tick.
 """
 
 from __future__ import annotations
 
-import binascii
 import logging
 import struct
 from collections.abc import Callable, Collection, Mapping
 from dataclasses import dataclass
 
-from companion.drivers.packet_serial import INTER_BYTE_GAP_S
+from companion.drivers.packet_serial import INTER_BYTE_GAP_S, crc16
 
-__all__ = ["Packet", "PacketReceiver", "crc16", "reply_frame"]
+__all__ = ["Packet", "PacketReceiver"]
 
 _CRC = struct.Struct(">H")
-
-
-def crc16(data: bytes | bytearray | memoryview, crc: int = 0) -> int:
-    """CRC16/XModem of `data`, continuing from `crc` (module doc)."""
-    return binascii.crc_hqx(data, crc)
-
-
-def reply_frame(address: int, command: int, data: bytes) -> bytes:
-    """A read reply as the controller sends it: data, then the CRC over address, command and
-    data (the same bytes as `companion.drivers.packet_serial.reply_frame`)."""
-    crc = binascii.crc_hqx(data, binascii.crc_hqx(bytes((address, command)), 0))
-    return data + _CRC.pack(crc)
 
 
 log = logging.getLogger(__name__)
@@ -108,7 +90,7 @@ class PacketReceiver:
                 break
             body = bytes(self._buf[: 2 + length])
             (received,) = _CRC.unpack_from(self._buf, 2 + length)
-            crc_ok = binascii.crc_hqx(body, 0) == received
+            crc_ok = crc16(body) == received
             out.append(Packet(address, command, body[2:], True, crc_ok))
             del self._buf[:total]
         return out

@@ -7,9 +7,9 @@ import struct
 from collections.abc import Mapping
 
 from companion.drivers.knee_sensors import CMD_READ_POTS, POT_INPUTS
+from companion.drivers.packet_serial import reply_frame
 from companion.geometry import Wheel
 from companion.params.wiring import KneeSensorWiring
-from sitl_bridge.roboclaw.framing import reply_frame
 
 __all__ = ["EmulatedKneeBoard"]
 

@@ -15,9 +15,9 @@ import logging
 import struct
 from dataclasses import dataclass, field
 
-from companion.drivers.packet_serial import Cmd
+from companion.drivers.packet_serial import Cmd, reply_frame
 from companion.params.wiring import SpeedControlParams
-from sitl_bridge.roboclaw.framing import Packet, reply_frame
+from sitl_bridge.roboclaw.framing import Packet
 
 __all__ = [
     "FIRMWARE_VERSION",
