@@ -7,14 +7,16 @@ attitude, odometry and, one tick in ten, a GPS fix), the drive pipeline
 loops, skid-steer mixer, inverse motor map), the suspension core (loops, load estimate, leg
 mixing) and the traction split. The inputs are the simulator's IMU and GPS models sampled
 along the square route (kinematic truth), prepared before timing starts; only the cores are
-timed, with `time.perf_counter` (benchmark code may read it).
+timed, with `time.perf_counter` (benchmark code may read it), and with `time.process_time`
+for the CPU the process spent (`tick_cpu_*`: on a shared machine a tick's wall time also
+holds the time it was preempted, which its CPU time does not).
 
 The machine is shared, so the same process also times a fixed reference workload (pure
 Python float arithmetic, the kind the cores do) interleaved with the ticks, one every
 `REFERENCE_EVERY_TICKS`; `tick_per_reference` (median over median) is the figure that
-carries from one machine, or one load, to another. Each stage's median is reported too
-(`<stage>_median_us` for estimator, drive, suspension, traction), so a change shows where
-it landed.
+carries from one machine, or one load, to another. Each stage's median and 99th percentile
+are reported too (`<stage>_median_us`, `<stage>_p99_us` for estimator, drive, suspension,
+traction), so a change shows where it landed.
 """
 
 from __future__ import annotations
@@ -167,12 +169,14 @@ def tick_figures(ticks: int, seed: int = 0) -> dict[str, object]:
     wheel_torque = {w: 0.0 for w in Wheel}
     goal = Goal(GoalKind.DRIVE, (200.0, 200.0), (0.0, 0.0), 0.5, 0.15, True)
     times: list[float] = []
+    cpu_times: list[float] = []
     stages: dict[str, list[float]] = {name: [] for name in STAGES}
     reference: list[float] = []
     for k, d in enumerate(data):
         if k % REFERENCE_EVERY_TICKS == 0:
             reference.append(_time_reference())
         tr = d.truth
+        c0 = time.process_time()
         t0 = time.perf_counter()
         status = run_tick(estimator, d.estimator)
         t1 = time.perf_counter()
@@ -232,10 +236,12 @@ def tick_figures(ticks: int, seed: int = 0) -> dict[str, object]:
         )
         wheel_torque = dict(t_out.wheel_torque_nm)
         t4 = time.perf_counter()
+        cpu_times.append(time.process_time() - c0)
         times.append(t4 - t0)
         for name, dt in zip(STAGES, (t1 - t0, t2 - t1, t3 - t2, t4 - t3), strict=True):
             stages[name].append(dt)
     us = np.array(times) * 1e6
+    cpu_us = np.array(cpu_times) * 1e6
     median = float(np.median(us))
     p99 = float(np.percentile(us, 99))
     ref = statistics.median(reference) * 1e6
@@ -244,8 +250,11 @@ def tick_figures(ticks: int, seed: int = 0) -> dict[str, object]:
         "tick_median_us": median,
         "tick_p99_us": p99,
         "tick_max_us": float(np.max(us)),
+        "tick_cpu_median_us": float(np.median(cpu_us)),
+        "tick_cpu_p99_us": float(np.percentile(cpu_us, 99)),
         "reference_us": ref,
         "tick_per_reference": median / ref,
         "p99_fraction_of_period": p99 * 1e-6 / dt_s,
         **{f"{name}_median_us": statistics.median(v) * 1e6 for name, v in stages.items()},
+        **{f"{name}_p99_us": float(np.percentile(v, 99)) * 1e6 for name, v in stages.items()},
     }
