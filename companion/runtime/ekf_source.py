@@ -9,10 +9,11 @@ ATTITUDE arrived. In SITL both clocks are the simulator's and the offset is zero
 
 The filter is made when the reference (home) is known and made again if home moves.
 
-What the runtime steers by: the filter's state with its corrections fed in over
-`output.time_constant_s` (`companion.estimation.output`: EKF3's output predictor, so a 5 Hz
-GPS correction is a ramp, not a step, for L1), while the NAMED_VALUE_FLOAT carry the filter's
-own. `NavState.valid`: the filter's position, once its uncertainty has
+What the runtime steers by: the filter's position and yaw with their corrections fed in over
+`output.time_constant_s`, its speed as it is (`companion.estimation.output`: EKF3's output
+predictor, so a 5 Hz GPS correction is a ramp, not a step, for L1), while the
+NAMED_VALUE_FLOAT carry the filter's own. `NavState.valid`: the filter's position, once its
+uncertainty has
 first fallen below `health.start_horizontal_sigma_m` (the rover does not set off on the first
 few fixes), and while it stays below `health.max_horizontal_sigma_m`. Above that bound (a long
 GPS outage) the rover holds and says why; when the position is fit again it carries on only as
@@ -81,7 +82,7 @@ class EkfSource:
         self.started = False  # the uncertainty has fallen below the start bound once
         self._gps_state: GpsState | None = None
         self._estimator: Estimator | None = None
-        self._output: OutputState | None = None  # the smoothed state, from the first aligned tick
+        self._output: OutputState | None = None  # what the controllers read (output.py)
         self._reference: GeoPoint | None = None
         self._imu: list[ImuInput] = []
         self._attitude: list[AttitudeInput] = []
