@@ -15,6 +15,7 @@ been quiet for 10 ms, so the controller has discarded any half packet before the
 from __future__ import annotations
 
 import logging
+import os
 import struct
 import termios
 from collections.abc import Callable
@@ -199,10 +200,18 @@ class PacketSerialPort:
     def _send(self, frame: bytes, address: int, command: int) -> None:
         try:
             self._serial.reset_input_buffer()
-            # No flush (tcdrain) after it: write() returns once the kernel holds the whole
-            # frame (write_timeout bounds it), and waiting for the line to drain too only
-            # delays the start of the reply's wait, thirteen times a tick.
-            self._serial.write(frame)
+            # No flush (tcdrain) after it: the send is done once the kernel holds the whole
+            # frame, and waiting for the line to drain too only delays the start of the
+            # reply's wait, thirteen times a tick. pyserial keeps the device non-blocking, so
+            # one os.write hands the kernel what fits; pyserial's write (bounded by
+            # write_timeout) sends any rest. A frame is a few bytes, so the first write takes
+            # it whole, without pyserial's select for writability after it.
+            try:
+                sent = os.write(self._serial.fileno(), frame)
+            except BlockingIOError:
+                sent = 0
+            if sent < len(frame):
+                self._serial.write(frame[sent:])
         except _PORT_ERRORS as exc:
             raise RoboClawPortError(self.device, address, command, f"write failed: {exc}") from exc
 
