@@ -125,3 +125,22 @@ def test_report_of_an_unfinished_run_off_the_route() -> None:
     assert r["final_error_m"] == pytest.approx(math.hypot(4.0, 10.0 - 0.1 * 9.98), abs=1e-3)
     assert r["estimate_rms_error_m"] is None  # the state source is the truth itself
     assert r["energy_wh"] is None and r["realtime_factor"] is None
+
+
+def test_final_error_is_taken_settle_after_s_past_the_end_not_at_the_last_sample() -> None:
+    # The mission ends at 21 s on the goal; the run is stopped at a wall-clock moment, here
+    # 4 s later, with the rover pushed 1 m on after 23 s: the error is read at 21 + 2 s.
+    truth = _straight_run(0.5, 21.0)
+    for k in range(1, 201):
+        t = 21.0 + k / 50
+        east = 10.0 + (1.0 if t > 23.0 + 1e-9 else 0.0)
+        truth.append(TruthSample(t, 0.0, east, -0.40, 0.0, 0.0, 0.0, 0.0, 1.5708, 0.0))
+    route = Route(((0.0, 0.0), (0.0, 10.0)), (1,), ())
+    rows = _rows(1.0, 21.0, 0.0)
+    r = compute_report(route, truth, [], rows, [1], True, "ekf", (1.0, 25.0), 5.0, 4.0, PARAMS)
+    assert PARAMS.settle_after_s == 2.0
+    assert r["final_error_m"] == pytest.approx(0.0, abs=1e-6)
+    unfinished = compute_report(
+        route, truth, [], rows, [1], False, "ekf", (1.0, 25.0), 5.0, 4.0, PARAMS
+    )
+    assert unfinished["final_error_m"] == pytest.approx(1.0, abs=1e-6)  # the last sample

@@ -287,7 +287,10 @@ def compute_report(
     tr[:, 7] = [abs(s.yaw_rate_radps) for s in truth]
     mission = tr[(tr[:, 0] >= t0) & (tr[:, 0] <= t_end)] if len(tr) else tr
     if len(tr):
-        last = tr[-1]
+        # At rest `settle_after_s` after the mission's end (the runner runs at least that long),
+        # not at the last sample heard: the run's end is a wall-clock moment.
+        at_rest = tr[tr[:, 0] <= t_end + params.settle_after_s] if completed else tr
+        last = at_rest[-1] if len(at_rest) else tr[-1]
         report["final_error_m"] = _r(math.dist(last[1:3], route.last_ne_m), 4)
     if len(mission) >= 2:
         ne = mission[:, 1:3]
