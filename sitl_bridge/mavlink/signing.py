@@ -226,6 +226,12 @@ class LinkGuard:
         except SigningKeyError as exc:
             log.warning("%s link: SETUP_SIGNING refused: %s", state.name, exc)
             return
+        if self.config.key_file is not None and not key.disabled:
+            # Saved before it is used: whoever sees the link signed finds the key on disk too.
+            try:
+                write_key_file(self.config.key_file, key)
+            except SigningKeyError as exc:
+                log.warning("%s link: key not saved (used until restart): %s", state.name, exc)
         self._key = None if key.disabled else key
         state.counts.keys_installed += 1
         log.warning(
@@ -237,8 +243,6 @@ class LinkGuard:
         )
         for each in self._links.values():
             self._apply(each)
-        if self.config.key_file is not None and not key.disabled:
-            write_key_file(self.config.key_file, key)
 
     def save(self) -> None:
         """Store the latest timestamp sent with the key (on shutdown), so it never repeats."""
