@@ -222,14 +222,20 @@ def test_auto_mission_progress_and_disarm_stops_wheels_within_one_tick(
     assert all(d == 0.0 for d in rig.runtime.last_duties.values())
 
 
-def test_mission_reuploaded_mid_run_is_switched_to(rig: Rig, tmp_path: Path) -> None:
-    server = MissionServer(rig.ap, _write_mission(tmp_path / "a.waypoints", [(10.0, 0.0)]))
+def _start_mission(rig: Rig, path: Path, points: list[tuple[float, float]]) -> MissionServer:
+    """The autopilot serves a mission from `points`, armed in AUTO at home: 60 ticks."""
+    server = MissionServer(rig.ap, _write_mission(path, points))
     rig.heartbeat(AUTO, armed=True)
     rig.home()
     rig.position(0.0, 0.0)
     for _ in range(60):
         rig.tick()
         server.pump()
+    return server
+
+
+def test_mission_reuploaded_mid_run_is_switched_to(rig: Rig, tmp_path: Path) -> None:
+    server = _start_mission(rig, tmp_path / "a.waypoints", [(10.0, 0.0)])
     state = rig.runtime.missions.state
     assert state is not None and state.target_ned_m is not None
     assert state.target_ned_m[0] == pytest.approx(10.0, abs=0.01)
@@ -251,13 +257,7 @@ def test_mission_end_is_reported_again_until_the_autopilot_says_complete(
     """The final MISSION_ITEM_REACHED is what a GCS ends the mission on; over a lossy link it
     is sent again every second until the autopilot's MISSION_CURRENT says
     MISSION_STATE_COMPLETE, and no more after that."""
-    server = MissionServer(rig.ap, _write_mission(tmp_path / "m.waypoints", [(2.0, 0.0)]))
-    rig.heartbeat(AUTO, armed=True)
-    rig.home()
-    rig.position(0.0, 0.0)
-    for _ in range(60):
-        rig.tick()
-        server.pump()
+    _start_mission(rig, tmp_path / "m.waypoints", [(2.0, 0.0)])
     rig.position(2.0, 0.0)
     for _ in range(160):  # 3.2 s: the end, then three repeats a second apart
         rig.tick(settle_s=0.002)

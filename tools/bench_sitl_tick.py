@@ -60,14 +60,19 @@ class _CpuMeter:
             self.cpu_s += time.process_time() - t0
 
 
-def tick_cpu(ticks: int) -> dict[str, float]:
+def _lockstep_bridge(physics: str) -> Bridge:
+    """A lockstep bridge on free loopback ports, with no companion answering."""
     config = BridgeConfig(
-        physics="pybullet",
+        physics=physics,
         clock=ClockMode.LOCKSTEP,
         gcs_url=f"udpout:127.0.0.1:{_free_udp_port()}",
         companion_url=f"udpout:127.0.0.1:{_free_udp_port()}",
     )
-    bridge = Bridge(config)
+    return Bridge(config)
+
+
+def tick_cpu(ticks: int) -> dict[str, float]:
+    bridge = _lockstep_bridge("pybullet")
     try:
         for _ in range(WARMUP_TICKS):
             bridge.tick()
@@ -117,13 +122,7 @@ def _client(path: str, packets: int) -> None:
 
 
 def serial_cpu(packets: int) -> dict[str, float]:
-    config = BridgeConfig(
-        physics="planar",
-        clock=ClockMode.LOCKSTEP,
-        gcs_url=f"udpout:127.0.0.1:{_free_udp_port()}",
-        companion_url=f"udpout:127.0.0.1:{_free_udp_port()}",
-    )
-    bridge = Bridge(config)
+    bridge = _lockstep_bridge("planar")
     bus = bridge.bus
     try:
         port = "wheels_front"
