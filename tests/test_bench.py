@@ -106,7 +106,7 @@ def test_the_figures_this_tree_can_measure_are_measured(results: dict[str, Any])
         "traction": DOCUMENTED["traction"],
         "ekf": DOCUMENTED["ekf"],
         "compute": DOCUMENTED["compute"],
-        "sitl": ("physics_realtime_factor",),
+        "sitl": ("physics_realtime_factor", "bridge_tick_cpu_ms", "bridge_physics_cpu_ms"),
         "mission_upload": ("seconds",),
         "reliability": DOCUMENTED["reliability"],
     }

@@ -136,8 +136,11 @@ def sitl(quick: bool, thesis: Section | None) -> Section:
     `realtime_factor` is the perfect-sensor run's (truth state, so the estimator's cost is
     not in it), `realtime_factor_ekf` the realistic run's; the runner measures both over the
     mission window. The plant alone is the baseline: the ratio of the two is what the
-    companion, the wire and the bridge's MAVLink and RoboClaw emulation cost."""
+    companion, the wire and the bridge's MAVLink and RoboClaw emulation cost. The bridge's own
+    CPU per lockstep tick, split into physics, telemetry and the rest, is measured in-process
+    with no companion answering (tools/bench_sitl_tick.py)."""
     from bench_physics import physics_rtf
+    from bench_sitl_tick import tick_cpu
 
     physics, physics_median = physics_rtf(quick)
     out: Section = {
@@ -145,6 +148,9 @@ def sitl(quick: bool, thesis: Section | None) -> Section:
         "physics_realtime_factor": physics,
         "physics_realtime_factor_median": physics_median,
     }
+    split = tick_cpu(200 if quick else 1000)
+    for key in ("tick_cpu_ms", "physics_cpu_ms", "telemetry_cpu_ms", "rest_cpu_ms"):
+        out[f"bridge_{key}"] = split[key]
     runs = (thesis or {}).get("_sitl_runs") or {}
     for name, key in (("perfect", "realtime_factor"), ("realistic", "realtime_factor_ekf")):
         run = runs.get(name)

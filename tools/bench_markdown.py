@@ -44,7 +44,10 @@ METHOD: dict[str, str] = {
     "timed in the same process.",
     "sitl": "`realtime_factor` from the thesis runs above (simulated over wall time across "
     "the mission window); the plant alone from `sitl_bridge.physics.bench` (20 s straight "
-    "drive, duties through the DC motor model, no companion), best of three runs.",
+    "drive, duties through the DC motor model, no companion), best of three runs. The "
+    "bridge's CPU per lockstep tick (`tools/bench_sitl_tick.py`): 1000 ticks of the PyBullet "
+    "bridge in-process, no companion answering, CPU time split into the plant step, the "
+    "telemetry and the rest (lockstep, links, RoboClaw service).",
     "mission_upload": "The bridge (planar, real-time clock) on free loopback ports; MAVSDK "
     "MissionRaw uploads 500 waypoints and downloads them back (verified item by item); the "
     "baseline is a bare pymavlink client doing the same exchange against a fresh bridge.",

@@ -284,6 +284,9 @@ ROWS: tuple[Row, ...] = (
         "≥ 20× (issue 9)",
         _ge(20.0),
     ),
+    Row("sitl", "bridge_tick_cpu_ms", "bridge CPU per lockstep tick", "{:.2f} ms", "reported"),
+    Row("sitl", "bridge_physics_cpu_ms", "  of it the physics", "{:.2f} ms", "reported"),
+    Row("sitl", "bridge_telemetry_cpu_ms", "  of it the telemetry", "{:.2f} ms", "reported"),
     Row(
         "sitl",
         "physics_realtime_factor",
