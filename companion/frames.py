@@ -20,16 +20,16 @@ Simulator world frame: **ENU** (x east, y north, z up), PyBullet's convention wi
 along -z. Only the simulator speaks it, through the `ned_to_enu`/`enu_to_ned` pairs here.
 
 Geodetic: WGS-84 latitude and longitude in degrees, altitude in metres; conversions to and from
-local NED use pymap3d.
+local NED go through ECEF in closed form (pymap3d is the reference they are tested against).
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
-import pymap3d
 
 __all__ = [
     "Euler",
@@ -85,40 +85,122 @@ def wrap_pi(angle_rad: float) -> float:
 
 
 # --- geodetic <-> local NED -------------------------------------------------------------------
+#
+# Closed form through Earth-centred Earth-fixed (ECEF) coordinates in plain `math`, the way
+# ArduPilot's `Location` and PX4's `MapProjection` keep their hot paths free of library calls;
+# pymap3d stays the reference the tests hold these functions to (1e-6 m over +-5 km, -500 to
+# +5000 m; in fact ~1e-9 m, the spacing of float64 at ECEF magnitudes).
+
+# WGS-84 defining constants (NIMA TR8350.2 table 3.1), as pymap3d's default ellipsoid has them.
+_WGS84_A_M = 6378137.0
+_WGS84_F = 1.0 / 298.257223563
+_WGS84_E2 = _WGS84_F * (2.0 - _WGS84_F)
+_WGS84_B_M = _WGS84_A_M * (1.0 - _WGS84_F)
+_WGS84_EP2 = _WGS84_E2 / (1.0 - _WGS84_E2)  # second eccentricity squared
+
+# Fixed-point steps after Bowring's start: each shrinks the latitude error by about e^2 (~1/150),
+# and Bowring's start is already within ~1e-10 rad below 10 km altitude, so two reach float64.
+_LATITUDE_STEPS = 2
+
+
+@dataclass(frozen=True)
+class _HomeFrame:
+    """A home point's ECEF position and the trigonometry of its NED axes, computed once."""
+
+    x_m: float
+    y_m: float
+    z_m: float
+    sin_lat: float
+    cos_lat: float
+    sin_lon: float
+    cos_lon: float
+
+
+def _check_geodetic(point: GeoPoint, what: str) -> None:
+    if not (
+        math.isfinite(point.lat_deg) and math.isfinite(point.lon_deg) and math.isfinite(point.alt_m)
+    ):
+        raise ValueError(f"{what} {point} is not finite")
+    if not -90.0 <= point.lat_deg <= 90.0:
+        raise ValueError(f"{what} latitude {point.lat_deg} deg is outside [-90, 90]")
+
+
+def _ecef_from_geodetic(lat_rad: float, lon_rad: float, alt_m: float) -> tuple[float, float, float]:
+    sin_lat = math.sin(lat_rad)
+    cos_lat = math.cos(lat_rad)
+    normal_m = _WGS84_A_M / math.sqrt(1.0 - _WGS84_E2 * sin_lat * sin_lat)
+    r_m = (normal_m + alt_m) * cos_lat
+    return (
+        r_m * math.cos(lon_rad),
+        r_m * math.sin(lon_rad),
+        (normal_m * (1.0 - _WGS84_E2) + alt_m) * sin_lat,
+    )
+
+
+@lru_cache(maxsize=16)
+def _home_frame(lat_deg: float, lon_deg: float, alt_m: float) -> _HomeFrame:
+    lat, lon = math.radians(lat_deg), math.radians(lon_deg)
+    x, y, z = _ecef_from_geodetic(lat, lon, alt_m)
+    return _HomeFrame(x, y, z, math.sin(lat), math.cos(lat), math.sin(lon), math.cos(lon))
+
+
+def _frame_of(home: GeoPoint) -> _HomeFrame:
+    _check_geodetic(home, "home")
+    return _home_frame(home.lat_deg, home.lon_deg, home.alt_m)
 
 
 def ned_from_geodetic(point: GeoPoint, home: GeoPoint) -> tuple[float, float, float]:
-    """Local NED (m) of `point` about `home`, on the WGS-84 ellipsoid."""
-    n, e, d = pymap3d.geodetic2ned(
-        point.lat_deg, point.lon_deg, point.alt_m, home.lat_deg, home.lon_deg, home.alt_m
+    """Local NED (m) of `point` about `home`, on the WGS-84 ellipsoid.
+
+    The ECEF difference rotated into the home's NED axes. Defined everywhere, poles included
+    (at a pole the home's longitude picks which meridian is "north"); a latitude outside
+    [-90, 90] deg or a non-finite coordinate raises `ValueError`.
+    """
+    frame = _frame_of(home)
+    _check_geodetic(point, "point")
+    x, y, z = _ecef_from_geodetic(
+        math.radians(point.lat_deg), math.radians(point.lon_deg), point.alt_m
     )
-    return float(n), float(e), float(d)
-
-
-_WGS84_A_M = 6378137.0
-_WGS84_E2 = 6.69437999014e-3
+    dx, dy, dz = x - frame.x_m, y - frame.y_m, z - frame.z_m
+    # ECEF -> ENU rotation about the home (east, north, up), then to NED.
+    t = frame.cos_lon * dx + frame.sin_lon * dy
+    east = -frame.sin_lon * dx + frame.cos_lon * dy
+    north = -frame.sin_lat * t + frame.cos_lat * dz
+    up = frame.cos_lat * t + frame.sin_lat * dz
+    return north, east, -up
 
 
 def geodetic_from_ned(north_m: float, east_m: float, down_m: float, home: GeoPoint) -> GeoPoint:
     """Inverse of `ned_from_geodetic`, to 1e-9 m.
 
-    pymap3d's ECEF-to-geodetic step is good to about 1e-9 m in altitude; one correction with
-    the local radii of curvature, checked through the exact forward map, removes that residue.
+    Latitude by Bowring's formula (1976) refined by fixed-point steps; altitude by the form
+    that stays exact at the poles, h = p cos(lat) + z sin(lat) - a sqrt(1 - e^2 sin^2(lat)).
+    Longitude is in (-180, 180] deg, wrapped across the antimeridian; on the polar axis itself
+    it is 0. Non-finite input raises `ValueError`.
     """
-    lat, lon, alt = pymap3d.ned2geodetic(
-        north_m, east_m, down_m, home.lat_deg, home.lon_deg, home.alt_m
-    )
-    point = GeoPoint(float(lat), float(lon), float(alt))
-    n2, e2, d2 = ned_from_geodetic(point, home)
-    sin_lat = math.sin(math.radians(point.lat_deg))
-    w = math.sqrt(1.0 - _WGS84_E2 * sin_lat * sin_lat)
-    meridian_m = _WGS84_A_M * (1.0 - _WGS84_E2) / w**3 + point.alt_m
-    normal_m = (_WGS84_A_M / w + point.alt_m) * math.cos(math.radians(point.lat_deg))
-    return GeoPoint(
-        point.lat_deg + math.degrees((north_m - n2) / meridian_m),
-        point.lon_deg + math.degrees((east_m - e2) / normal_m),
-        point.alt_m - (down_m - d2),
-    )
+    frame = _frame_of(home)
+    if not (math.isfinite(north_m) and math.isfinite(east_m) and math.isfinite(down_m)):
+        raise ValueError(f"NED offset ({north_m}, {east_m}, {down_m}) m is not finite")
+    up_m = -down_m
+    t = -frame.sin_lat * north_m + frame.cos_lat * up_m
+    x = frame.x_m + frame.cos_lon * t - frame.sin_lon * east_m
+    y = frame.y_m + frame.sin_lon * t + frame.cos_lon * east_m
+    z = frame.z_m + frame.cos_lat * north_m + frame.sin_lat * up_m
+    p = math.hypot(x, y)
+    # Bowring's start: the parametric latitude, then the geodetic one from it.
+    beta = math.atan2(z * _WGS84_A_M, p * _WGS84_B_M)
+    sin_b, cos_b = math.sin(beta), math.cos(beta)
+    lat = math.atan2(z + _WGS84_EP2 * _WGS84_B_M * sin_b**3, p - _WGS84_E2 * _WGS84_A_M * cos_b**3)
+    for _ in range(_LATITUDE_STEPS):
+        sin_lat = math.sin(lat)
+        normal_m = _WGS84_A_M / math.sqrt(1.0 - _WGS84_E2 * sin_lat * sin_lat)
+        lat = math.atan2(z + _WGS84_E2 * normal_m * sin_lat, p)
+    sin_lat, cos_lat = math.sin(lat), math.cos(lat)
+    alt = p * cos_lat + z * sin_lat - _WGS84_A_M * math.sqrt(1.0 - _WGS84_E2 * sin_lat * sin_lat)
+    lon_deg = math.degrees(math.atan2(y, x)) if p > 0.0 else 0.0
+    if lon_deg == -180.0:
+        lon_deg = 180.0
+    return GeoPoint(math.degrees(lat), lon_deg, alt)
 
 
 # --- NED <-> simulator ENU --------------------------------------------------------------------

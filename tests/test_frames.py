@@ -5,6 +5,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pymap3d
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -116,6 +118,81 @@ def test_geodetic_ned_directions() -> None:
     assert 110.0 < n < 112.0 and abs(e) < 1e-6
     n, e, d = ned_from_geodetic(GeoPoint(45.0, 9.001, 90.0), home)
     assert 78.0 < e < 80.0 and abs(d - 10.0) < 1e-3
+
+
+# pymap3d is the reference for the closed-form ECEF path: agreement to 1e-6 m over +-5 km and
+# altitudes -500 to +5000 m, at every latitude short of the poles (handled apart below).
+reference_homes = st.builds(
+    GeoPoint,
+    st.floats(-89.9, 89.9),
+    st.floats(-180.0, 180.0),
+    st.floats(-500.0, 5000.0),
+)
+REFERENCE_TOL_M = 1e-6
+
+
+@settings(max_examples=300)
+@given(metres, metres, st.floats(-500.0, 500.0), reference_homes)
+def test_geodetic_agrees_with_pymap3d(n: float, e: float, d: float, home: GeoPoint) -> None:
+    point = geodetic_from_ned(n, e, d, home)
+    ref = pymap3d.geodetic2ned(
+        point.lat_deg, point.lon_deg, point.alt_m, home.lat_deg, home.lon_deg, home.alt_m
+    )
+    assert max(abs(float(ref[0]) - n), abs(float(ref[1]) - e), abs(float(ref[2]) - d)) < (
+        REFERENCE_TOL_M
+    )
+    lat, lon, alt = pymap3d.ned2geodetic(n, e, d, home.lat_deg, home.lon_deg, home.alt_m)
+    ours = ned_from_geodetic(GeoPoint(float(lat), float(lon), float(alt)), home)
+    assert max(abs(ours[0] - n), abs(ours[1] - e), abs(ours[2] - d)) < REFERENCE_TOL_M
+
+
+@pytest.mark.parametrize("pole_lat_deg", [90.0, -90.0])
+def test_geodetic_at_the_poles(pole_lat_deg: float) -> None:
+    home = GeoPoint(pole_lat_deg, 30.0, 200.0)
+    # The pole itself: any longitude is the same point, the offset is zero.
+    n, e, d = ned_from_geodetic(GeoPoint(pole_lat_deg, -120.0, 200.0), home)
+    assert max(abs(n), abs(e), abs(d)) < ECEF_QUANTUM_TOL_M
+    # Straight above the pole: the pole's latitude and the exact altitude (any longitude).
+    above = geodetic_from_ned(0.0, 0.0, -50.0, home)
+    assert above.lat_deg == pole_lat_deg and -180.0 < above.lon_deg <= 180.0
+    assert abs(above.alt_m - 250.0) < ECEF_QUANTUM_TOL_M
+    # Away from the axis the round trip holds and agrees with pymap3d.
+    point = geodetic_from_ned(1200.0, -800.0, 3.0, home)
+    back = ned_from_geodetic(point, home)
+    assert max(abs(back[0] - 1200.0), abs(back[1] + 800.0), abs(back[2] - 3.0)) < 1e-8
+    ref = pymap3d.geodetic2ned(point.lat_deg, point.lon_deg, point.alt_m, *home.__dict__.values())
+    assert max(abs(float(r) - b) for r, b in zip(ref, back, strict=True)) < REFERENCE_TOL_M
+
+
+def test_geodetic_across_the_antimeridian() -> None:
+    home = GeoPoint(-16.5, 179.995, 10.0)  # Fiji
+    east = geodetic_from_ned(0.0, 1000.0, 0.0, home)
+    assert -180.0 < east.lon_deg < -179.98  # wrapped into (-180, 180]
+    n, e, d = ned_from_geodetic(east, home)
+    assert abs(n) < 1e-8 and abs(e - 1000.0) < 1e-8 and abs(d) < 1e-8
+    # A longitude written as 180 + x or -180 + x is the same place.
+    a = ned_from_geodetic(GeoPoint(-16.5, 180.004, 10.0), home)
+    b = ned_from_geodetic(GeoPoint(-16.5, -179.996, 10.0), home)
+    assert max(abs(x - y) for x, y in zip(a, b, strict=True)) < 1e-8
+
+
+@pytest.mark.parametrize(
+    ("point", "home", "word"),
+    [
+        (GeoPoint(45.0, 9.0), GeoPoint(90.5, 0.0), "home latitude 90.5"),
+        (GeoPoint(-91.0, 9.0), GeoPoint(45.0, 9.0), "point latitude -91.0"),
+        (GeoPoint(math.nan, 9.0), GeoPoint(45.0, 9.0), "not finite"),
+        (GeoPoint(45.0, 9.0), GeoPoint(45.0, math.inf), "not finite"),
+    ],
+)
+def test_geodetic_refuses_impossible_points(point: GeoPoint, home: GeoPoint, word: str) -> None:
+    with pytest.raises(ValueError, match=word):
+        ned_from_geodetic(point, home)
+
+
+def test_geodetic_from_ned_refuses_non_finite_offsets() -> None:
+    with pytest.raises(ValueError, match="not finite"):
+        geodetic_from_ned(math.nan, 0.0, 0.0, GeoPoint(45.0, 9.0))
 
 
 @given(metres, metres, metres)
