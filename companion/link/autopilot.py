@@ -55,6 +55,9 @@ MAV_AUTOPILOT_INVALID = 8
 MAV_STATE_ACTIVE = 4
 MAV_CMD_DO_SET_MODE = 176
 MAV_MODE_FLAG_CUSTOM_MODE_ENABLED = 1
+# Bytes asked of a stream link per read (a datagram link returns one datagram whatever it is
+# asked): a tick's telemetry at 921600 baud is well under this.
+READ_CHUNK_BYTES = 4096
 
 
 class LinkError(RuntimeError):
@@ -245,24 +248,57 @@ class AutopilotLink:
         now_s = self._clock.now_s()
         self._advance_signing(now_s)
         messages: list[Any] = []
-        while True:
-            try:
-                msg = self._conn.recv_match(blocking=False)
-            except (OSError, ValueError) as exc:
-                log.warning("autopilot link read failed: %s", exc)
-                break
-            if msg is None:
-                break
-            if msg.get_type() == "BAD_DATA":
+        for msg in self._read_frames():
+            kind = msg.get_type()
+            if kind == "BAD_DATA":
                 if "signature" in str(getattr(msg, "reason", "")):
                     self.signing_rejected += 1
                 continue
             if self._tlog is not None:
                 self._tlog.write(msg)
-            self._handle(msg, now_s)
+            self._handle(msg, kind, now_s)
             messages.append(msg)
         self._service(now_s)
         return messages
+
+    def _read_frames(self) -> list[Any]:
+        """Every frame waiting, parsed: one read per datagram (the SITL bridge sends a tick's
+        frames as one) or per serial burst, not one per message as `recv_match` reads.
+
+        pymavlink's `post_message` bookkeeping (per-type message copies, flight-mode strings,
+        loss counters) is skipped: this link keeps its own state in `Telemetry`. The one part
+        of it the wire needs, a signed link replying with the link id it hears from its
+        autopilot (MAVLink signing: link ids are per channel), is kept in `_learn_link_id`."""
+        conn = self._conn
+        frames: list[Any] = []
+        while True:
+            try:
+                data = conn.recv(READ_CHUNK_BYTES)
+                if not data:
+                    break
+                if conn.first_byte:
+                    conn.auto_mavlink_version(data)
+                parsed = conn.mav.parse_buffer(data)
+            except (OSError, ValueError) as exc:
+                log.warning("autopilot link read failed: %s", exc)
+                break
+            if parsed:
+                frames.extend(parsed)
+        if self._signing_key is not None:
+            for msg in frames:
+                self._learn_link_id(msg)
+        return frames
+
+    def _learn_link_id(self, msg: Any) -> None:
+        signing = self._conn.mav.signing
+        if (
+            signing.link_id == 0
+            and msg.get_type() != "BAD_DATA"
+            and msg.get_signed()
+            and msg.get_link_id() != 0
+            and self._from_autopilot(msg)
+        ):
+            signing.link_id = msg.get_link_id()
 
     def _from_autopilot(self, msg: Any) -> bool:
         return bool(
@@ -270,8 +306,7 @@ class AutopilotLink:
             and msg.get_srcComponent() == AUTOPILOT_COMPONENT
         )
 
-    def _handle(self, msg: Any, now_s: float) -> None:
-        kind = msg.get_type()
+    def _handle(self, msg: Any, kind: str, now_s: float) -> None:
         if not self._from_autopilot(msg):
             return
         if kind == "HEARTBEAT" and msg.type in (MAV_TYPE_GCS, MAV_TYPE_ONBOARD_CONTROLLER):

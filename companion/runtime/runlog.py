@@ -12,8 +12,10 @@ from __future__ import annotations
 
 import csv
 import math
-from collections.abc import Mapping
+import operator
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from itertools import compress
 from pathlib import Path
 from typing import IO, Any
 
@@ -37,6 +39,62 @@ def _cell(value: Value) -> str:
     if isinstance(value, float):
         return "" if math.isnan(value) else f"{value:.9g}"
     return str(value)
+
+
+# csv's minimal quoting, for the text cells the fast path writes itself: a cell holding the
+# delimiter, the quote or a line break is quoted, its quotes doubled.
+_NEEDS_QUOTES = (",", '"', "\r", "\n")
+
+
+def _quoted(text: str) -> str:
+    if any(c in text for c in _NEEDS_QUOTES):
+        return '"' + text.replace('"', '""') + '"'
+    return text
+
+
+def _spec(value: Value) -> str:
+    """The %-format of a column, from its value in the first row (as `_cell` writes it)."""
+    if isinstance(value, bool) or type(value) is int:
+        return "%d"
+    if isinstance(value, float):
+        return "%.9g"
+    return "%s"
+
+
+class _RowFormat:
+    """One %-template per row shape, built once: a row whose cells have the first row's types
+    is written by a single `%` on a tuple instead of a call per cell; its NaN cells (empty in
+    the log) pick the template, cached by where they are."""
+
+    def __init__(self, columns: list[str], first: Mapping[str, Value]) -> None:
+        self.keys = frozenset(columns)
+        self.values: Callable[[Mapping[str, Value]], tuple[Value, ...]] = (
+            operator.itemgetter(*columns) if len(columns) > 1 else lambda r: (r[columns[0]],)
+        )
+        self.types = tuple(type(first[c]) for c in columns)
+        self._specs = [_spec(first[c]) for c in columns]
+        self._text = [i for i, spec in enumerate(self._specs) if spec == "%s"]
+        self._templates: dict[tuple[bool, ...], str] = {}
+
+    def line(self, row: Mapping[str, Value]) -> str | None:
+        """The row's CSV line, or None if its shape is not the first row's (the caller then
+        writes it cell by cell)."""
+        if row.keys() != self.keys:
+            return None
+        values = self.values(row)
+        if tuple(map(type, values)) != self.types:
+            return None
+        if self._text:
+            cells = list(values)
+            for i in self._text:
+                cells[i] = _quoted(str(cells[i]))
+            values = tuple(cells)
+        keep = tuple(map(operator.eq, values, values))  # False only at NaN
+        template = self._templates.get(keep)
+        if template is None:
+            specs = (spec if kept else "" for spec, kept in zip(self._specs, keep, strict=True))
+            template = self._templates[keep] = ",".join(specs) + "\r\n"
+        return template % tuple(compress(values, keep))
 
 
 @dataclass(frozen=True)
@@ -102,17 +160,23 @@ class RunLog:
         self._file: IO[str] = path.open("w", newline="", encoding="utf-8")
         self._writer = csv.writer(self._file)
         self._columns: list[str] | None = None
+        self._format: _RowFormat | None = None
         self._flush_every = flush_every
         self.rows = 0
 
     def write(self, row: Mapping[str, Value]) -> None:
-        if self._columns is None:
+        if self._columns is None or self._format is None:
             self._columns = list(row)
             self._writer.writerow(self._columns)
-        extra = [k for k in row if k not in self._columns]
-        if extra:
-            raise RunLogError(f"{self.path}: column {extra[0]!r} not in the log's header")
-        self._writer.writerow([_cell(row[c]) if c in row else "" for c in self._columns])
+            self._format = _RowFormat(self._columns, row)
+        line = self._format.line(row)
+        if line is not None:
+            self._file.write(line)
+        else:
+            extra = [k for k in row if k not in self._format.keys]
+            if extra:
+                raise RunLogError(f"{self.path}: column {extra[0]!r} not in the log's header")
+            self._writer.writerow([_cell(row[c]) if c in row else "" for c in self._columns])
         self.rows += 1
         if self.rows % self._flush_every == 0:
             self._file.flush()
