@@ -39,6 +39,10 @@ knee_sensors:
 link:
   reply_timeout_s: 0.02  # [0.002, 1] s; longest wait for a whole reply before an attempt fails
   retries: 2  # [0, 10]; extra attempts after a failed exchange
+  # Off: the wheel units' encoders (78) are read with the health (1/s), a round trip less per
+  # wheel port and tick; odometry takes the speeds (108), read every tick, and nothing steers
+  # on a wheel's position. The hips' encoders are read every tick either way.
+  wheel_positions_every_tick: false
 # The units' velocity PID as set in Motion Studio (commands 35-40 use it). QPPS: 48 counts/rev x
 # gear ratio 100 (wheels) or 300 (legs) at the motors' no-load speed at 24 V, about 6100 counts/s.
 speed_control:

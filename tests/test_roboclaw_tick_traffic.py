@@ -1,6 +1,6 @@
 """A control tick's serial traffic (companion driver against the emulator over real ptys):
-three round trips per RoboClaw port, the knee board in the encoders' round, slow reads in
-`read_health`."""
+three round trips per RoboClaw port (two on a wheel port with wheel positions at the health
+rate), the knee board in the encoders' round, slow reads in `read_health`."""
 
 from __future__ import annotations
 
@@ -24,10 +24,23 @@ LINK = LinkParams(reply_timeout_s=0.2, retries=1)
 BETA_RAD = {w: math.radians(60.0 + 5.0 * int(w)) for w in Wheel}
 
 
+Rig = tuple[RoboClawBus, ServeThread, RoboClawActuators, WiringParams]
+
+
 @pytest.fixture
-def rig() -> Iterator[tuple[RoboClawBus, ServeThread, RoboClawActuators, WiringParams]]:
+def rig() -> Iterator[Rig]:
+    yield from _rig(LINK)
+
+
+@pytest.fixture
+def slow_wheel_rig() -> Iterator[Rig]:
+    """Wheel positions at the health rate (`link.wheel_positions_every_tick` off)."""
+    yield from _rig(replace(LINK, wheel_positions_every_tick=False))
+
+
+def _rig(link: LinkParams) -> Iterator[Rig]:
     clock = MonotonicClock()
-    wiring = replace(load_wiring(), link=LINK)
+    wiring = replace(load_wiring(), link=link)
     vehicle = load_vehicle()
     with RoboClawBus(wiring, vehicle, clock) as bus, ServeThread(bus, clock.now_s) as th:
         with th.lock:
@@ -113,3 +126,47 @@ def test_a_silent_knee_board_fails_the_knee_read_not_the_motor_feedback(rig) -> 
     actuators.read_feedback()
     knees = actuators.read_knees()
     assert knees is not None and set(knees.beta_rad) == set(Wheel)
+
+
+def test_wheel_positions_at_the_health_rate_save_a_round_trip_per_wheel_port(
+    slow_wheel_rig: Rig,
+) -> None:
+    bus, th, actuators, wiring = slow_wheel_rig
+    wheel = Actuator.wheel_motor(Wheel.FRONT_LEFT)
+    leg = Actuator.leg_motor(Wheel.FRONT_LEFT)
+    sign = wiring.actuators[wheel].direction
+    with th.lock:
+        bus.set_feedback(wheel, 1234, 567, 2.5)
+        bus.set_feedback(leg, 40, -8, 1.0)
+    first = actuators.read_feedback()  # no wheel encoder reply yet: read them all once
+    assert first[wheel].position_counts == 1234 * sign
+    actuators.read_knees()
+    actuators.set_duties({a: 0.0 for a in actuators._slots})
+    before = _exchanges(actuators)
+    for k in range(10):
+        _tick(actuators, 0.01 * k)
+    after = _exchanges(actuators)
+    per_tick = {name: (after[name] - before[name]) / 10 for name in after}
+    # Speeds (108) and duties (34) on the wheel ports; the leg ports keep their encoders (78).
+    assert per_tick == {
+        "wheels_front": 2.0,
+        "wheels_rear": 2.0,
+        "legs_front": 3.0,
+        "legs_rear": 3.0,
+        "knee_sensors": 1.0,
+    }
+    with th.lock:
+        bus.set_feedback(wheel, 1300, 600, 2.5)
+        bus.set_feedback(leg, 55, -8, 1.0)
+    feedback = actuators.read_feedback()
+    # Speeds and hip positions are this tick's; the wheel position is the last health read's.
+    assert feedback[leg].position_counts == 55 * wiring.actuators[leg].direction
+    assert feedback[wheel].speed_counts_per_s == 600 * sign
+    assert feedback[wheel].position_counts == 1234 * sign
+    health_before = _exchanges(actuators)
+    actuators.read_health()
+    health_after = _exchanges(actuators)
+    # Battery (24), status (90), currents (49), and the wheel units' encoders (78).
+    assert health_after["wheels_front"] - health_before["wheels_front"] == 4
+    assert health_after["legs_front"] - health_before["legs_front"] == 3
+    assert actuators.read_feedback()[wheel].position_counts == 1300 * sign

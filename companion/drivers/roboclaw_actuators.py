@@ -2,7 +2,10 @@
 
 Maps `Actuator` (wheel or leg motor of a corner) to its port, unit and channel through the
 wiring file, applies each actuator's direction sign, and batches a tick's traffic per unit:
-one duty write (command 34, both channels) and two reads (78 encoders, 108 speeds). The ports
+one duty write (command 34, both channels) and two reads (78 encoders, 108 speeds). With the
+wiring's `link.wheel_positions_every_tick` off, the encoders of units that drive only wheels
+are read with the health instead (nothing steers on a wheel's position; odometry takes the
+speeds), and their positions in the feedback are those of the last health read. The ports
 are separate USB devices, so each exchange is started on every port before any answer is
 awaited, and the knee-sensor board's read rides in the encoders' round: a tick costs three round
 trips (encoders and knees, speeds, duties), not seventeen. What changes slowly — battery voltage
@@ -15,6 +18,7 @@ from __future__ import annotations
 import logging
 import struct
 from collections.abc import Callable, Mapping
+from collections.abc import Set as AbstractSet
 from dataclasses import dataclass
 from typing import Any, Protocol
 
@@ -34,6 +38,7 @@ from companion.drivers.roboclaw_link import PacketSerialPort, PendingExchange
 from companion.params.vehicle import VehicleParams
 from companion.params.wiring import (
     Actuator,
+    ActuatorKind,
     ActuatorWiring,
     Channel,
     WiringParams,
@@ -137,6 +142,14 @@ class RoboClawActuators:
             self._slots[actuator] = _Slot((w.port, w.address), unit, w.channel, w.direction, cpr, w)
         self.versions: dict[UnitKey, str] = {}
         self._currents: dict[UnitKey, Any] = {}  # the last reply of each unit to command 49
+        self._encoders: dict[UnitKey, Any] = {}  # the last reply of each unit to command 78
+        # Units whose encoders are read every tick: all, or (wheel positions at the health
+        # rate) those that drive a hip, whose angle the suspension needs every tick.
+        self._tick_encoder_units = {
+            slot.key
+            for actuator, slot in self._slots.items()
+            if wiring.link.wheel_positions_every_tick or actuator.kind is not ActuatorKind.WHEEL
+        }
         # The knee reading taken in the last read_feedback's encoder round (or its error),
         # until read_knees hands it over.
         self._knees_taken: KneeReading | Exception | None = None
@@ -197,13 +210,16 @@ class RoboClawActuators:
 
     def read_feedback(self) -> dict[Actuator, MotorFeedback]:
         """Encoders (78) and speeds (108) of every unit, and the knee board in the encoders'
-        round, ports overlapped; the currents (49) of the last `read_health` (read here once
-        when there is none yet)."""
+        round, ports overlapped; the currents (49), and with wheel positions at the health
+        rate the wheel units' encoders, of the last `read_health` (read here once when there
+        is none yet)."""
         t_s = self._clock.now_s()
         self._knees_taken = None
         knees = self.knees.start_read() if self.knees is not None else None
         try:
-            encoders = self._read_all(Cmd.READ_ENCODERS, 8)
+            due = self._tick_encoder_units | (self._units.keys() - self._encoders.keys())
+            self._encoders.update(self._read_all(Cmd.READ_ENCODERS, 8, due))
+            encoders = self._encoders
         finally:
             if knees is not None and self.knees is not None:
                 self._knees_taken = self._finish_knees(self.knees, knees)
@@ -233,8 +249,15 @@ class RoboClawActuators:
         except Exception as exc:  # kept for read_knees, which reports it; feedback goes on
             return exc
 
-    def _read_all(self, command: Cmd, data_bytes: int) -> dict[UnitKey, Any]:
-        starts = {k: _read_starter(u, command, data_bytes) for k, u in self._units.items()}
+    def _read_all(
+        self, command: Cmd, data_bytes: int, keys: AbstractSet[UnitKey] | None = None
+    ) -> dict[UnitKey, Any]:
+        """One read of every unit (of `keys` when given), ports overlapped."""
+        starts = {
+            k: _read_starter(u, command, data_bytes)
+            for k, u in self._units.items()
+            if keys is None or k in keys
+        }
         return self._overlapped(starts)
 
     def _overlapped(
@@ -262,10 +285,13 @@ class RoboClawActuators:
 
     def read_health(self) -> list[UnitHealth]:
         """Main battery voltage (24), status (90) and motor currents (49, for the feedback) of
-        every unit, ports overlapped."""
+        every unit, and the encoders (78) of those not read every tick, ports overlapped."""
         batteries = self._read_all(Cmd.READ_MAIN_BATTERY, 2)
         statuses = self._read_all(Cmd.READ_STATUS, 4)
         self._currents = self._read_all(Cmd.READ_CURRENTS, 4)
+        slow = self._units.keys() - self._tick_encoder_units
+        if slow:
+            self._encoders.update(self._read_all(Cmd.READ_ENCODERS, 8, slow))
         out = []
         for (port, address), unit in self._units.items():
             battery_v = struct.unpack(">H", batteries[(port, address)])[0] / 10.0

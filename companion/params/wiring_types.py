@@ -6,13 +6,14 @@ rad) (the hip homing reference is described in `companion.params.wiring`).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from enum import StrEnum
 
 from companion.geometry import Wheel
-from companion.params.schema import ParamError, integer, number
+from companion.params.schema import ParamError, flag, integer, number
 from companion.params.vehicle import VehicleParams
 
 __all__ = [
@@ -125,6 +126,16 @@ class LinkParams:
         0.02, "s", 0.002, 1.0, "longest wait for a whole reply before an attempt fails"
     )
     retries: int = integer(2, "", 0, 10, "extra attempts after a failed exchange")
+    # A dataclass default as well as the schema's, so that code building a LinkParams by hand
+    # from the two fields above keeps the every-tick traffic it was written against.
+    wheel_positions_every_tick: bool = dataclasses.field(
+        default=True,
+        metadata=flag(
+            True,
+            "read the wheel units' encoders (78) every tick; off: at the health rate (odometry"
+            " uses the speeds, 108, which are read every tick either way)",
+        ).metadata,
+    )
 
 
 @dataclass(frozen=True)
