@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from companion.guidance.l1 import L1Inputs, L1State, TrackMode, l1_step
 from companion.guidance.manoeuvre import Manoeuvre, ManoeuvreState, Reason, next_manoeuvre
 from companion.guidance.params import GuidanceParams
-from companion.guidance.vec import Ne, norm
+from companion.guidance.vec import Ne, dot, norm, sub, unit_from_bearing
 
 __all__ = ["GuidanceCore", "GuidanceInputs", "GuidanceOutput", "GuidanceState", "step"]
 
@@ -55,7 +55,9 @@ class GuidanceOutput:
     track_mode: TrackMode
     reference_ne_m: Ne
     xtrack_integrator_rad: float
-    braking: bool  # ROTATE waiting for standstill before it turns
+    braking: bool  # ROTATE waiting for standstill before it turns, or a frozen APPROACH abeam
+    steer_frozen: bool  # APPROACH within steer_freeze_radius: heading held, braking on along
+    along_heading_m: float  # distance to the leg's end along the heading
     ground_speed_mps: float
     yaw_rate_radps: float
 
@@ -65,6 +67,11 @@ def _approach_speed(d_m: float, params: GuidanceParams) -> float:
     # Braking profile v = sqrt(2 a d) to the stop radius, floored so the rover does arrive.
     profile = math.sqrt(2.0 * m.approach_decel_mps2 * max(d_m - m.stop_radius_m, 0.0))
     return min(m.approach_speed_mps, max(m.approach_min_speed_mps, profile))
+
+
+def _along_heading_m(inputs: GuidanceInputs) -> float:
+    """Distance to the leg's end along the heading: where the rover passes closest to it."""
+    return dot(sub(inputs.leg_end_ne_m, inputs.position_ne_m), unit_from_bearing(inputs.yaw_rad))
 
 
 def _check_finite(inputs: GuidanceInputs) -> None:
@@ -101,6 +108,8 @@ def step(
         params.l1,
         dt_s,
     )
+    ground_speed = norm(inputs.ground_velocity_ne_mps)
+    along_heading = _along_heading_m(inputs)
     m_state = next_manoeuvre(
         state.manoeuvre,
         l1.eta_rad,
@@ -108,11 +117,12 @@ def step(
         inputs.is_final,
         new_leg,
         params.manoeuvre,
+        along_heading_m=along_heading,
+        ground_speed_mps=ground_speed,
     )
     m = params.manoeuvre
     man = m_state.manoeuvre
     assert man is not None
-    ground_speed = norm(inputs.ground_velocity_ne_mps)
     braking = False
     if man is Manoeuvre.ROTATE:
         # On the spot from standstill: brake first if the rover still rolls (SPEC §6).
@@ -121,6 +131,14 @@ def step(
             braking, yaw_rate = True, 0.0
     elif man is Manoeuvre.STOP:
         speed, yaw_rate = 0.0, 0.0
+    elif m_state.steer_frozen:
+        # On top of the point: hold the heading and brake on the distance along it, so the
+        # rover stops abeam of the point (ArduPilot's Rover stops steering by the bearing to a
+        # destination it has reached). STOP follows once at rest there.
+        yaw_rate = 0.0
+        braking = along_heading <= m.stop_radius_m
+        cruise = min(m.cruise_speed_mps, inputs.speed_limit_mps)
+        speed = 0.0 if braking else min(cruise, _approach_speed(along_heading, params))
     else:
         cruise = min(m.cruise_speed_mps, inputs.speed_limit_mps)
         # Slow down while pointing away from the path: L1 shortens with speed (period mode),
@@ -145,6 +163,8 @@ def step(
         reference_ne_m=l1.reference_ne_m,
         xtrack_integrator_rad=l1_state.xtrack_integrator_rad,
         braking=braking,
+        steer_frozen=m_state.steer_frozen,
+        along_heading_m=along_heading,
         ground_speed_mps=ground_speed,
         yaw_rate_radps=inputs.yaw_rate_radps,
     )

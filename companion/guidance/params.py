@@ -69,6 +69,12 @@ class ManoeuvreParams:
         0.3, "m/s^2", 0.01, 5.0, "braking profile v = sqrt(2 a d) towards the stop radius"
     )
     stop_radius_m: float = number(0.02, "m", 0.005, 5.0, "STOP within this of the final point")
+    steer_freeze_radius_m: float = number(
+        0.2, "m", 0.005, 5.0, "APPROACH holds the heading within this of the final point"
+    )
+    stopped_speed_mps: float = number(
+        0.05, "m/s", 0.001, 0.5, "at rest below this ground speed: a frozen APPROACH may STOP"
+    )
     stop_exit_radius_m: float = number(
         0.3, "m", 0.01, 10.0, "STOP is left only when pushed beyond this"
     )
@@ -85,6 +91,10 @@ class ManoeuvreParams:
             raise ParamError(
                 "need stop_radius < stop_exit_radius < approach_radius < approach_exit_radius"
             )
+        # Frozen, the rover stops abeam of the point, up to steer_freeze_radius to the side of
+        # it: that must not count as pushed away from the STOP it then enters.
+        if not self.stop_radius_m < self.steer_freeze_radius_m < self.stop_exit_radius_m:
+            raise ParamError("need stop_radius < steer_freeze_radius < stop_exit_radius")
         if not self.approach_min_speed_mps <= self.approach_speed_mps <= self.cruise_speed_mps:
             raise ParamError("need approach_min_speed <= approach_speed <= cruise_speed")
 

@@ -14,6 +14,11 @@
 # scenario 41.7 s on PyBullet, 40.9 s planar (<= 42). Braking profile sqrt(2 a d) inside the
 # approach radius.
 # stop_radius must stay below the final-position tolerance (0.10 m in the thesis scenario).
+# Final approach: within steer_freeze_radius the heading is held and the rover brakes on the
+# distance along it, stopping abeam of the point; STOP once below stopped_speed there. On the
+# PyBullet run the lateral offset to the point when the steering froze at 0.2 m was 1-3 cm of
+# the estimate (L1 had the rover pointing at it); nearer, L1 at the point saturated the yaw
+# rate at 60 deg/s in the last 5-10 cm (also on the truth state) and pivoted on filter jumps.
 l1:
   mode: period  # one of period, distance; L1 from period and damping, or a fixed distance
   period_s: 6.0  # [1, 120] s; L1 period T (mode period)
@@ -40,6 +45,8 @@ manoeuvre:
   approach_min_speed_mps: 0.05  # [0.005, 0.5] m/s; APPROACH speed floor, so the rover arrives
   approach_decel_mps2: 0.3  # [0.01, 5] m/s^2; braking profile v = sqrt(2 a d) towards the stop radius
   stop_radius_m: 0.02  # [0.005, 5] m; STOP within this of the final point
+  steer_freeze_radius_m: 0.2  # [0.005, 5] m; APPROACH holds the heading within this of the final point
+  stopped_speed_mps: 0.05  # [0.001, 0.5] m/s; at rest below this ground speed: a frozen APPROACH may STOP
   stop_exit_radius_m: 0.3  # [0.01, 10] m; STOP is left only when pushed beyond this
 pure_pursuit:
   lookahead_gain_s: 1.0  # [0.01, 20] s; lookahead = gain x speed
