@@ -19,6 +19,7 @@ injected clock, so it never goes backwards across restarts (`signing_timestamp_1
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import logging
 import os
 import select
@@ -35,7 +36,7 @@ from companion.link.streams import (
     interval_us,
     stream_plan,
 )
-from companion.link.telemetry import Telemetry, decode
+from companion.link.telemetry import Telemetry, decoded_fields
 from companion.runtime.params import LinkParams
 from companion.security import SigningKey
 
@@ -104,7 +105,8 @@ class _Tlog:
 
     def write(self, msg: Any) -> None:
         usec = round(self._clock.now_s() * 1e6)
-        self._file.write(struct.pack(">Q", usec) + bytes(msg.get_msgbuf()))
+        self._file.write(struct.pack(">Q", usec))
+        self._file.write(msg.get_msgbuf())
 
     def close(self) -> None:
         self._file.close()
@@ -139,6 +141,7 @@ class AutopilotLink:
             params.max_attempts,
         )
         self.telemetry = Telemetry()
+        self._pending: dict[str, Any] = {}  # telemetry decoded in this poll, not yet folded in
         self._connected = False
         self._reconnects = 0
         self._next_heartbeat_s = 0.0
@@ -258,8 +261,16 @@ class AutopilotLink:
                 self._tlog.write(msg)
             self._handle(msg, kind, now_s)
             messages.append(msg)
+        self._fold_telemetry()
         self._service(now_s)
         return messages
+
+    def _fold_telemetry(self) -> None:
+        """Apply the telemetry decoded since the last fold: once per poll, and before the
+        link itself reads `telemetry` mid-poll (a heartbeat's flavour, for an ack)."""
+        if self._pending:
+            self.telemetry = dataclasses.replace(self.telemetry, **self._pending)
+            self._pending = {}
 
     def _read_frames(self) -> list[Any]:
         """Every frame waiting, parsed: one read per datagram (the SITL bridge sends a tick's
@@ -311,12 +322,16 @@ class AutopilotLink:
             return
         if kind == "HEARTBEAT" and msg.type in (MAV_TYPE_GCS, MAV_TYPE_ONBOARD_CONTROLLER):
             return
-        self.telemetry = decode(self.telemetry, msg, now_s)
+        changes = decoded_fields(msg, now_s)
+        if changes:
+            self._pending.update(changes)
         if kind == "HEARTBEAT" and not self._connected:
+            self._fold_telemetry()
             self._connected = True
             log.info("autopilot found: %s, mode %s", self.flavour.value, self.mode_name)
             self._streams.restart()
         elif kind == "COMMAND_ACK":
+            self._fold_telemetry()
             for group in self._streams.on_ack(msg.command, msg.result, self.flavour):
                 self._request_data_stream(group.stream_id, group.rate_hz)
 

@@ -26,6 +26,7 @@ __all__ = [
     "Telemetry",
     "TruthSample",
     "decode",
+    "decoded_fields",
 ]
 
 MAV_MODE_FLAG_SAFETY_ARMED = 128
@@ -201,11 +202,18 @@ class Telemetry:
 
 def decode(telemetry: Telemetry, msg: Any, now_s: float) -> Telemetry:
     """`telemetry` updated with `msg` (from the autopilot); unchanged for other messages."""
+    changes = decoded_fields(msg, now_s)
+    return dataclasses.replace(telemetry, **changes) if changes else telemetry
+
+
+def decoded_fields(msg: Any, now_s: float) -> dict[str, Any] | None:
+    """The `Telemetry` fields `msg` sets (None for a message it does not keep): a batch of
+    messages is folded into one `dataclasses.replace`, later ones winning, as `decode` one
+    at a time would leave it."""
     entry = _DECODERS.get(msg.get_type())
     if entry is None:
-        return telemetry
+        return None
     field, decoder = entry
-    changes: dict[str, Any] = {field: decoder(msg)}
     if field == "status":
-        changes["heartbeat_t_s"] = now_s
-    return dataclasses.replace(telemetry, **changes)
+        return {field: decoder(msg), "heartbeat_t_s": now_s}
+    return {field: decoder(msg)}
