@@ -143,7 +143,8 @@ def test_a_goal_jumping_beside_the_rover_gives_no_pivot() -> None:
     out, rover = trace[-1]
     assert out.manoeuvre is Manoeuvre.STOP and out.reason is Reason.ARRIVED
     after = [o for o, _ in trace[k_jump:]]
-    assert max(abs(o.eta_rad) for o in after) > MP.rotate_enter_rad  # L1 would have pivoted
+    # The point swung round beside the rover (the control case below pivots on it).
+    assert max(abs(o.eta_rad) for o in after) > MP.rotate_exit_rad
     assert all(o.manoeuvre is not Manoeuvre.ROTATE and o.yaw_rate_cmd_radps == 0.0 for o in after)
     assert abs(rover.yaw_rad) < 1e-9 and abs(rover.east_m) < 1e-9
     assert abs(GOAL[0] - rover.north_m) < MP.stop_radius_m + 0.03

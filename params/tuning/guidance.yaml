@@ -9,16 +9,23 @@
 # Manoeuvres: pivot (ROTATE) at 25 deg/s, inside SPEC 1's 0.1-0.5 rad/s: on loose sand a pivot
 # is limited by the soil's shear, not the motors (the PyBullet rover tops out near 29 deg/s at
 # full steering), and a rate it can hold keeps the yaw-rate integrator out of saturation. The
-# pivot ends at |eta| < 40 deg rather than the thesis' 60: MOVE then starts with less turn to
-# take out while it speeds up (at 60 the rover swung +-20 deg/s across the line). Thesis
-# scenario 41.7 s on PyBullet, 40.9 s planar (<= 42). Braking profile sqrt(2 a d) inside the
-# approach radius.
+# pivot ends at |eta| < 30 deg rather than the thesis' 60: MOVE then starts with less turn to
+# take out while it speeds up (at 60 the rover swung +-20 deg/s across the line; at 40, on the
+# PyBullet thesis run with the filter, seeds 1-5, the turn MOVE finished at cruise speed
+# rocked the chassis to 0.43-0.74 deg of roll, 0.28-0.36 at 30 and 0.22-0.40 at 25, the
+# latter 0.4 s slower). Raising the L1 floor from 0.3 to 0.5 m instead, which halves how far
+# the cross-track at the pivot's end moves its exit heading, left seed 5 at 0.51 deg and pitch
+# up to 0.37; the lateral acceleration after the pivot (0.11-0.13 m/s^2 on every seed) did not
+# tell the rocking runs from the calm ones. Braking profile sqrt(2 a d) inside the approach
+# radius, from the cruise speed (the approach ceiling at 0.5 pays for the 30 deg exit).
 # stop_radius must stay below the final-position tolerance (0.10 m in the thesis scenario).
 # Final approach: within steer_freeze_radius the heading is held and the rover brakes on the
-# distance along it, stopping abeam of the point; STOP once below stopped_speed there. On the
-# PyBullet run the lateral offset to the point when the steering froze at 0.2 m was 1-3 cm of
-# the estimate (L1 had the rover pointing at it); nearer, L1 at the point saturated the yaw
-# rate at 60 deg/s in the last 5-10 cm (also on the truth state) and pivoted on filter jumps.
+# distance along it, stopping abeam of the point; STOP once below stopped_speed there (it
+# coasts ~1 cm more). On the PyBullet thesis run (truth and filter seeds 1-5) the steering
+# froze at 0.19-0.20 m with the point 0-1.4 cm beside the heading (L1 points the rover at it:
+# |eta| <= 4 deg there) and L1 had asked for at most 18 deg/s outside; nearer, L1 at the point
+# saturated the yaw rate at 60 deg/s in the last 5-10 cm (also on the truth state), reached
+# STOP at 0.2 m/s and pivoted when the filter moved the point beside the rover.
 l1:
   mode: period  # one of period, distance; L1 from period and damping, or a fixed distance
   period_s: 6.0  # [1, 120] s; L1 period T (mode period)
@@ -33,7 +40,7 @@ l1:
   xtrack_i_window_deg: 5.0  # [0.1, 45] deg; integrate only while the track angle to the L1 point is below
   xtrack_i_limit_deg: 5.73  # [0, 30] deg; cross-track integrator clamp
 manoeuvre:
-  rotate_exit_deg: 40.0  # [1, 170] deg; ROTATE ends when |η| falls below this (thesis: 60°)
+  rotate_exit_deg: 30.0  # [1, 170] deg; ROTATE ends when |η| falls below this (thesis: 60°)
   rotate_enter_deg: 90.0  # [2, 179] deg; MOVE or APPROACH turns to ROTATE above this |η|
   rotate_rate_degps: 25.0  # [1, 180] deg/s; turn rate on the spot
   cruise_speed_mps: 0.5  # [0.01, 0.5] m/s; MOVE speed (0.5 m/s competition cap)
@@ -41,12 +48,12 @@ manoeuvre:
   max_yaw_rate_degps: 60.0  # [1, 180] deg/s; L1 yaw rate clamp
   approach_radius_m: 0.6  # [0.05, 20] m; APPROACH within this of the final point
   approach_exit_radius_m: 0.9  # [0.05, 30] m; back to MOVE beyond this (hysteresis)
-  approach_speed_mps: 0.4  # [0.01, 0.5] m/s; APPROACH speed ceiling
+  approach_speed_mps: 0.5  # [0.01, 0.5] m/s; APPROACH speed ceiling
   approach_min_speed_mps: 0.05  # [0.005, 0.5] m/s; APPROACH speed floor, so the rover arrives
   approach_decel_mps2: 0.3  # [0.01, 5] m/s^2; braking profile v = sqrt(2 a d) towards the stop radius
   stop_radius_m: 0.02  # [0.005, 5] m; STOP within this of the final point
   steer_freeze_radius_m: 0.2  # [0.005, 5] m; APPROACH holds the heading within this of the final point
-  stopped_speed_mps: 0.05  # [0.001, 0.5] m/s; at rest below this ground speed: a frozen APPROACH may STOP
+  stopped_speed_mps: 0.1  # [0.001, 0.5] m/s; at rest below this ground speed: a frozen APPROACH may STOP
   stop_exit_radius_m: 0.3  # [0.01, 10] m; STOP is left only when pushed beyond this
 pure_pursuit:
   lookahead_gain_s: 1.0  # [0.01, 20] s; lookahead = gain x speed
