@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import pytest
 
 from companion.guidance.core import GuidanceInputs, GuidanceOutput, GuidanceState, step
-from companion.guidance.manoeuvre import Manoeuvre, Reason
+from companion.guidance.manoeuvre import Manoeuvre, ManoeuvreState, Reason
 from companion.guidance.params import GuidanceParams
 from companion.params import ParamError, load_named
 
@@ -194,6 +194,33 @@ def test_freeze_ends_with_the_leg_and_far_from_the_point() -> None:
     new_leg = dataclasses.replace(near, leg_start_ne_m=GOAL, leg_end_ne_m=(GOAL[0], 5.0))
     _, out = step(st, new_leg, GP, DT_S)
     assert not out.steer_frozen and out.reason is Reason.NEW_LEG
+
+
+def test_move_landing_inside_the_radius_freezes_at_once() -> None:
+    # An estimate jump carries MOVE from beyond approach_radius to inside steer_freeze_radius
+    # in one step, with the point well off the heading: a frozen APPROACH, not a pivot.
+    st = GuidanceState(manoeuvre=ManoeuvreState(Manoeuvre.MOVE, Reason.ALIGNED))
+    st, out = step(st, _near(position_ne_m=(GOAL[0] - 1.0, 0.0)), GP, DT_S)
+    assert out.manoeuvre is Manoeuvre.MOVE
+    st, out = step(st, _near(position_ne_m=(GOAL[0] + 0.03, 0.12)), GP, DT_S)
+    assert abs(out.eta_rad) > MP.rotate_enter_rad
+    assert out.manoeuvre is Manoeuvre.APPROACH and out.reason is Reason.NEAR_FINAL
+    assert out.steer_frozen and out.yaw_rate_cmd_radps == 0.0
+    assert out.braking and out.speed_cmd_mps == 0.0  # the point is behind: brake to rest
+
+
+def _near(**kw: object) -> GuidanceInputs:
+    base = GuidanceInputs(
+        position_ne_m=(GOAL[0] - 0.1, 0.0),
+        yaw_rad=0.0,
+        ground_velocity_ne_mps=(0.2, 0.0),
+        yaw_rate_radps=0.0,
+        leg_start_ne_m=(0.0, 0.0),
+        leg_end_ne_m=GOAL,
+        is_final=True,
+        speed_limit_mps=0.5,
+    )
+    return dataclasses.replace(base, **kw)  # type: ignore[arg-type]
 
 
 def test_freeze_radius_must_sit_between_stop_and_stop_exit() -> None:

@@ -9,7 +9,7 @@ Transitions, each with hysteresis so the rover does not chatter at a boundary:
     MOVE     -> APPROACH          when final and within approach_radius      (NEAR_FINAL)
     APPROACH -> MOVE              when not final or beyond approach_exit     (LEFT_APPROACH)
     MOVE, APPROACH -> ROTATE      when |η| > rotate_enter (> rotate_exit)    (HEADING_ERROR)
-    any      -> STOP              when final and within stop_radius          (ARRIVED)
+    any unfrozen -> STOP          when final and within stop_radius          (ARRIVED)
     STOP     -> as at the start   when pushed beyond stop_exit_radius        (PUSHED_AWAY)
 
 The final approach freezes its steering within steer_freeze_radius of the final point, as
@@ -23,6 +23,7 @@ entered, and
     APPROACH (frozen) -> STOP     when the point is abeam (along the heading ≤ stop_radius) and
                                   the rover is at rest (below stopped_speed)  (ARRIVED)
     APPROACH (frozen) -> MOVE     as unfrozen: not final, or beyond approach_exit_radius
+    MOVE -> APPROACH (frozen)     within steer_freeze_radius in one step (an estimate jump)
 
 The turn direction of ROTATE is fixed when it is entered (the short way round, the sign of η)
 so that noise at |η| ≈ 180° cannot reverse it.
