@@ -9,15 +9,16 @@
 # Manoeuvres: pivot (ROTATE) at 25 deg/s, inside SPEC 1's 0.1-0.5 rad/s: on loose sand a pivot
 # is limited by the soil's shear, not the motors (the PyBullet rover tops out near 29 deg/s at
 # full steering), and a rate it can hold keeps the yaw-rate integrator out of saturation. The
-# pivot ends at |eta| < 30 deg rather than the thesis' 60: MOVE then starts with less turn to
-# take out while it speeds up (at 60 the rover swung +-20 deg/s across the line; at 40, on the
-# PyBullet thesis run with the filter, seeds 1-5, the turn MOVE finished at cruise speed
-# rocked the chassis to 0.43-0.74 deg of roll, 0.28-0.36 at 30 and 0.22-0.40 at 25, the
-# latter 0.4 s slower). Raising the L1 floor from 0.3 to 0.5 m instead, which halves how far
-# the cross-track at the pivot's end moves its exit heading, left seed 5 at 0.51 deg and pitch
-# up to 0.37; the lateral acceleration after the pivot (0.11-0.13 m/s^2 on every seed) did not
-# tell the rocking runs from the calm ones. Braking profile sqrt(2 a d) inside the approach
-# radius, from the cruise speed (the approach ceiling at 0.5 pays for the 30 deg exit).
+# pivot ends at |eta| < 30 deg rather than the thesis' 60 (at 60 the rover swung +-20 deg/s
+# across the line), and L1 is never shorter than 0.5 m: both set how much turn MOVE has left
+# to take out while it speeds up, which rocked the chassis at cruise speed. On the PyBullet
+# thesis run with the filter (seeds 1-6), ending at 40 deg with a 0.3 m floor, the pivot's
+# exit heading spread over 33 deg (eta_1 = asin(xtrack / L1): 18 deg for the 9 cm of seed 6)
+# and the roll after it reached 0.39-0.74 deg; 30 deg with 0.3 m left 0.28-0.48, 30 deg with
+# 0.5 m 0.23-0.35 (exit spread 17 deg). 25 deg cost 0.4 s; the lateral acceleration after the
+# pivot (0.11-0.13 m/s^2 on every seed) did not tell the rocking runs from the calm ones.
+# Braking profile sqrt(2 a d) inside the approach radius, from the cruise speed (the approach
+# ceiling at 0.5 pays for the 30 deg exit).
 # stop_radius must stay below the final-position tolerance (0.10 m in the thesis scenario).
 # Final approach: within steer_freeze_radius the heading is held and the rover brakes on the
 # distance along it, stopping abeam of the point; STOP once below stopped_speed there (it
@@ -31,7 +32,7 @@ l1:
   period_s: 6.0  # [1, 120] s; L1 period T (mode period)
   damping: 0.70710678  # [0.3, 2]; L1 damping ζ; the gain is 4ζ²
   distance_m: 1.5  # [0.1, 50] m; fixed L1 distance (mode distance)
-  min_distance_m: 0.3  # [0.05, 50] m; L1 never shorter than this on a leg
+  min_distance_m: 0.5  # [0.05, 50] m; L1 never shorter than this on a leg
   capture_angle_deg: 45.0  # [5, 90] deg; steepest approach to the track from far off it
   behind_start_angle_deg: 135.0  # [90, 180] deg; behind the start point this far off the track: aim at it
   indecision_angle_deg: 162.0  # [90, 180] deg; beyond this |η| a flip of its sign is noise: keep turning
