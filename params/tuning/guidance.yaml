@@ -10,13 +10,16 @@
 # is limited by the soil's shear, not the motors (the PyBullet rover tops out near 29 deg/s at
 # full steering), and a rate it can hold keeps the yaw-rate integrator out of saturation. The
 # pivot ends at |eta| < 30 deg rather than the thesis' 60 (at 60 the rover swung +-20 deg/s
-# across the line), and L1 is never shorter than 0.5 m: both set how much turn MOVE has left
-# to take out while it speeds up, which rocked the chassis at cruise speed. On the PyBullet
-# thesis run with the filter (seeds 1-6), ending at 40 deg with a 0.3 m floor, the pivot's
-# exit heading spread over 33 deg (eta_1 = asin(xtrack / L1): 18 deg for the 9 cm of seed 6)
-# and the roll after it reached 0.39-0.74 deg; 30 deg with 0.3 m left 0.28-0.48, 30 deg with
-# 0.5 m 0.23-0.35 (exit spread 17 deg). 25 deg cost 0.4 s; the lateral acceleration after the
-# pivot (0.11-0.13 m/s^2 on every seed) did not tell the rocking runs from the calm ones.
+# across the line): the turn MOVE has left to take out while it speeds up rocked the chassis
+# at cruise speed. On the PyBullet thesis run with the filter (seeds 1-6), ending at 40 deg the
+# roll after the pivot reached 0.39-0.74 deg, at 30 deg 0.28-0.48, at 25 deg 0.22-0.40 but
+# 0.4 s slower. The L1 floor sets how far the cross-track at the pivot's end moves its exit
+# heading (eta_1 = asin(xtrack / L1): 18 deg for the 9 cm of seed 6 at 0.3 m; exit headings
+# spread over 28 deg at 0.3 m, 17 deg at 0.5 m, where the roll after the pivot fell to
+# 0.23-0.35); it stays at 0.3 m because at 0.5 m the rover, straighter sooner, overshoots the
+# 0.5 m/s cruise to 0.533 m/s at the end of the speed ramp (0.520 at 0.3 m, 0.516 before; a
+# speed-loop matter). The lateral acceleration after the pivot (0.11-0.13 m/s^2 on every
+# seed) did not tell the rocking runs from the calm ones.
 # Braking profile sqrt(2 a d) inside the approach radius, from the cruise speed (the approach
 # ceiling at 0.5 pays for the 30 deg exit).
 # stop_radius must stay below the final-position tolerance (0.10 m in the thesis scenario).
@@ -32,7 +35,7 @@ l1:
   period_s: 6.0  # [1, 120] s; L1 period T (mode period)
   damping: 0.70710678  # [0.3, 2]; L1 damping ζ; the gain is 4ζ²
   distance_m: 1.5  # [0.1, 50] m; fixed L1 distance (mode distance)
-  min_distance_m: 0.5  # [0.05, 50] m; L1 never shorter than this on a leg
+  min_distance_m: 0.3  # [0.05, 50] m; L1 never shorter than this on a leg
   capture_angle_deg: 45.0  # [5, 90] deg; steepest approach to the track from far off it
   behind_start_angle_deg: 135.0  # [90, 180] deg; behind the start point this far off the track: aim at it
   indecision_angle_deg: 162.0  # [90, 180] deg; beyond this |η| a flip of its sign is noise: keep turning
