@@ -27,10 +27,7 @@ from companion.clock import ManualClock, MonotonicClock, steps_per_tick
 from companion.frames import GeoPoint
 from companion.geometry import Wheel
 from companion.params import load_named, load_vehicle
-from companion.params.wiring import (
-    Actuator,
-    load_wiring,
-)
+from companion.params.wiring import Actuator, load_wiring
 from sitl_bridge.actuation import Actuation
 from sitl_bridge.battery import Battery
 from sitl_bridge.drone.sim import DroneSim
@@ -369,12 +366,11 @@ class Bridge:
             if repeat:
                 return  # the companion re-reporting the end: the autopilot has it already
             if kind == "MISSION_CURRENT":
-                snap = self._make_snapshot()
-                report = telemetry.build("MISSION_CURRENT", snap)
+                report = telemetry.build("MISSION_CURRENT", self._make_snapshot())
             else:
                 report = mav.MAVLink_mission_item_reached_message(msg.seq)
-            for each in self.router.links:
-                if report is not None:
+            if report is not None:
+                for each in self.router.links:
                     each.send(report)
             return
         for reply in self.autopilot.observe(msg, from_gcs=link is self.gcs):

@@ -8,14 +8,14 @@ from pathlib import Path
 from test_sitl_support import REPO
 
 sys.path.insert(0, str(REPO / "tools"))
-import sitl_mission
+import sitl_setup
 
 
 def test_runs_started_in_the_same_second_get_their_own_directories(tmp_path: Path) -> None:
-    first = sitl_mission._new_run_dir(tmp_path / "runs", "20261213-001500-thesis_goal")
+    first = sitl_setup.new_run_dir(tmp_path / "runs", "20261213-001500-thesis_goal")
     (first / "report.json").write_text("{}")
-    second = sitl_mission._new_run_dir(tmp_path / "runs", "20261213-001500-thesis_goal")
-    third = sitl_mission._new_run_dir(tmp_path / "runs", "20261213-001500-thesis_goal")
+    second = sitl_setup.new_run_dir(tmp_path / "runs", "20261213-001500-thesis_goal")
+    third = sitl_setup.new_run_dir(tmp_path / "runs", "20261213-001500-thesis_goal")
     assert [p.name for p in (first, second, third)] == [
         "20261213-001500-thesis_goal",
         "20261213-001500-thesis_goal-2",

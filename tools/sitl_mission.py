@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import datetime as dt
 import json
 import logging
 import shutil
@@ -44,7 +43,14 @@ from sitl_session import (
     free_udp_port,
     python,
 )
-from sitl_setup import RunOptions, bridge_argv, companion_argv, prepare_params, write_truth
+from sitl_setup import (
+    RunOptions,
+    bridge_argv,
+    companion_argv,
+    prepare_params,
+    run_directory,
+    write_truth,
+)
 
 from companion.clock import MonotonicClock
 from companion.link.modes import Flavour, Mode
@@ -124,34 +130,13 @@ def _progress(t_s: float, route: Route, reached: int, rtf: float, limit_s: float
     sys.stderr.flush()
 
 
-def _new_run_dir(parent: Path, name: str) -> Path:
-    """`parent/name`, or `name-2`, `name-3`… when a run started in the same second has it:
-    made here, so two runners never share one."""
-    parent.mkdir(parents=True, exist_ok=True)
-    for n in range(1, 1000):
-        candidate = parent / (name if n == 1 else f"{name}-{n}")
-        try:
-            candidate.mkdir()
-        except FileExistsError:
-            continue
-        return candidate
-    raise ValueError(f"no free run directory for {name} in {parent}")
-
-
 def run(opts: RunOptions) -> RunResult:
     """Run one mission; raises SessionError when the chain cannot be brought up."""
     rp = opts.report_params
     limits = mission_file_params().limits
     plan = load_plan_file(opts.mission, limits)
     second = load_plan_file(opts.reupload, limits) if opts.reupload else None
-    if opts.run_dir is None:
-        stamp = dt.datetime.now(dt.UTC).strftime("%Y%m%d-%H%M%S")
-        run_dir = _new_run_dir(REPO / "runs", f"{stamp}-{opts.mission.stem}")
-    else:
-        run_dir = opts.run_dir
-        if run_dir.exists() and any(run_dir.iterdir()):
-            raise ValueError(f"run directory {run_dir} is not empty: give a new one")
-        run_dir.mkdir(parents=True, exist_ok=True)
+    run_dir = run_directory(opts.run_dir, opts.mission.stem)
     sim, heightfield = prepare_params(opts, run_dir / "params")
     mission_params = load_named(
         "tuning/companion.yaml", CompanionParams, run_dir / "params"

@@ -10,6 +10,7 @@ from __future__ import annotations
 import contextlib
 import csv
 import dataclasses
+import datetime as dt
 import io
 import re
 import shutil
@@ -33,7 +34,15 @@ from sitl_bridge.mavlink.config import BridgeParams
 from sitl_bridge.params import SimParams
 from sitl_bridge.sensors import SensorParams
 
-__all__ = ["RunOptions", "bridge_argv", "companion_argv", "prepare_params", "write_truth"]
+__all__ = [
+    "RunOptions",
+    "bridge_argv",
+    "companion_argv",
+    "new_run_dir",
+    "prepare_params",
+    "run_directory",
+    "write_truth",
+]
 
 
 def _reply_timeout_max_s() -> float:
@@ -63,6 +72,31 @@ class RunOptions:
     report_params: ReportParams = dataclasses.field(default_factory=lambda: defaults(ReportParams))
     params_dir: Path = REPO / "params"
     overrides: tuple[str, ...] = ()  # "FILE:KEY=VALUE", e.g. "sim/sim.yaml:battery.initial_soc=0.8"
+
+
+def run_directory(given: Path | None, mission_stem: str) -> Path:
+    """The run's directory, made here: `given` (new or empty), or `runs/<time>-<mission>`."""
+    if given is None:
+        stamp = dt.datetime.now(dt.UTC).strftime("%Y%m%d-%H%M%S")
+        return new_run_dir(REPO / "runs", f"{stamp}-{mission_stem}")
+    if given.exists() and any(given.iterdir()):
+        raise ValueError(f"run directory {given} is not empty: give a new one")
+    given.mkdir(parents=True, exist_ok=True)
+    return given
+
+
+def new_run_dir(parent: Path, name: str) -> Path:
+    """`parent/name`, or `name-2`, `name-3`… when a run started in the same second has it:
+    made here, so two runners never share one."""
+    parent.mkdir(parents=True, exist_ok=True)
+    for n in range(1, 1000):
+        candidate = parent / (name if n == 1 else f"{name}-{n}")
+        try:
+            candidate.mkdir()
+        except FileExistsError:
+            continue
+        return candidate
+    raise ValueError(f"no free run directory for {name} in {parent}")
 
 
 def prepare_params(opts: RunOptions, target: Path) -> tuple[SimParams, Path | None]:

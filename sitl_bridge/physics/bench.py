@@ -37,10 +37,3 @@ def physics_realtime_factor(seconds: float, sim: SimParams | None = None) -> flo
         run(plant, vehicle, steps * plant.dt_s, lambda _: duty, battery_v=_BATTERY_V)
         elapsed = time.perf_counter() - start
         return steps * plant.dt_s / elapsed
-
-
-if __name__ == "__main__":  # pragma: no cover
-    import sys
-
-    span = float(sys.argv[1]) if len(sys.argv) > 1 else 20.0
-    print(f"PyBullet plant: {physics_realtime_factor(span):.1f}x real time")
