@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import math
 import os
-import signal
 import subprocess
 import sys
 import time
@@ -21,6 +20,8 @@ from typing import Any
 import pytest
 from pymavlink import mavutil
 from test_link_support import free_udp_port
+
+from sitl_bridge.process import interrupt
 
 pytestmark = pytest.mark.sim
 
@@ -112,12 +113,7 @@ def drone(request: pytest.FixtureRequest, tmp_path: Path) -> Iterator[Gcs]:
         yield gcs
     finally:
         conn.close()
-        bridge.send_signal(signal.SIGINT)
-        try:
-            bridge.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            bridge.kill()
-            bridge.wait()
+        interrupt(bridge)
         assert "Traceback" not in (tmp_path / "bridge.log").read_text()
 
 

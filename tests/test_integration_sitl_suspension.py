@@ -18,7 +18,6 @@ import csv
 import math
 import os
 import shutil
-import signal
 import subprocess
 import sys
 import time
@@ -36,6 +35,7 @@ from test_sitl_support import free_udp_port
 from companion.frames import GeoPoint, geodetic_from_ned
 from companion.params import load_named
 from companion.suspension import SuspensionParams
+from sitl_bridge.process import interrupt
 
 pytestmark = pytest.mark.sim
 
@@ -94,16 +94,6 @@ class Gcs:
     def command(self, command: int, *params: float) -> None:
         p = [*params, *([0.0] * (7 - len(params)))]
         self.conn.mav.command_long_send(1, 1, command, 0, *p)
-
-
-def _stop(process: subprocess.Popen[bytes]) -> None:
-    if process.poll() is None:
-        process.send_signal(signal.SIGINT)
-        try:
-            process.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            process.kill()
-            process.wait()
 
 
 @dataclass
@@ -194,7 +184,7 @@ def run(tmp_path: Path) -> Iterator[Run]:
         yield Run(Gcs(conn), procs, tmp_path / "logs" / "run-001" / "run.csv")
     finally:
         for p in reversed(procs):
-            _stop(p)
+            interrupt(p)
         conn.close()
         log = tmp_path / "companion.log"
         text = log.read_text() if log.exists() else ""

@@ -9,7 +9,6 @@ from __future__ import annotations
 import csv
 import math
 import os
-import signal
 import subprocess
 import sys
 import threading
@@ -26,6 +25,8 @@ from test_sitl_support import HOME, REPO, free_udp_port
 
 sys.path.insert(0, str(REPO / "tools"))
 from lossy_proxy import LossyProxy
+
+from sitl_bridge.process import interrupt
 
 M_PER_DEG_LAT = 111_250.0  # at 50.9° N
 M_PER_DEG_LON = M_PER_DEG_LAT * math.cos(math.radians(HOME[0]))
@@ -154,16 +155,6 @@ class GroundStation:
         self.conn.close()
 
 
-def stop(process: subprocess.Popen[bytes]) -> None:
-    if process.poll() is None:
-        process.send_signal(signal.SIGINT)
-        try:
-            process.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            process.kill()
-            process.wait()
-
-
 class Sitl:
     """Bridge (planar plant, real-time clock) and companion (real time) as processes; the
     companion link through a `LossyProxy` that can cut it."""
@@ -265,8 +256,8 @@ class Sitl:
 
     def close(self) -> None:
         for p in reversed(self.companions):
-            stop(p)
-        stop(self.bridge)
+            interrupt(p)
+        interrupt(self.bridge)
         self.gcs.close()
         self.proxy.stop()
         for log in self.tmp.glob("*.log"):

@@ -12,7 +12,9 @@ from typing import Any
 
 import numpy as np
 import pytest
-from test_runtime_sitl_support import Sitl, arm_and_start, run, sitl, stop, until, waypoints
+from test_runtime_sitl_support import Sitl, arm_and_start, run, sitl, until, waypoints
+
+from sitl_bridge.process import interrupt
 
 pytestmark = pytest.mark.sim
 __all__ = ["sitl"]  # the fixture: bridge, companion and router for one flavour
@@ -84,7 +86,7 @@ def test_disarm_mid_mission_zeroes_every_wheel_on_the_tick_it_is_seen(sitl: Sitl
         return moving
 
     assert run(sitl, body)
-    stop(sitl.companion)  # flush and close the run log
+    interrupt(sitl.companion)  # flush and close the run log
     rows = np.genfromtxt(
         sitl.run_dir / "run.csv", delimiter=",", names=True, dtype=None, encoding="utf-8"
     )

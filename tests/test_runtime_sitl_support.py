@@ -12,7 +12,6 @@ import asyncio
 import math
 import os
 import shutil
-import signal
 import subprocess
 import sys
 import threading
@@ -25,6 +24,8 @@ from typing import Any
 import pytest
 from pymavlink import mavutil
 from test_link_support import free_udp_port
+
+from sitl_bridge.process import interrupt
 
 REPO = Path(__file__).resolve().parents[1]
 HOME = (50.8660, 20.6280, 260.0)
@@ -83,16 +84,6 @@ class Sitl:
     companion_log: Path
     run_dir: Path
     companion: subprocess.Popen[bytes]
-
-
-def stop(process: subprocess.Popen[bytes]) -> None:
-    if process.poll() is None:
-        process.send_signal(signal.SIGINT)
-        try:
-            process.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            process.kill()
-            process.wait()
 
 
 @pytest.fixture(params=["ardupilot", "px4"])
@@ -177,7 +168,7 @@ def sitl(request: pytest.FixtureRequest, tmp_path: Path) -> Iterator[Sitl]:
         yield Sitl(flavour, router, client, log, tmp_path / "logs" / "run-001", procs[-1])
     finally:
         for p in reversed(procs):
-            stop(p)
+            interrupt(p)
         router.stop.set()
         if thread.is_alive():
             thread.join()

@@ -16,7 +16,6 @@ import contextlib
 import os
 import re
 import shutil
-import signal
 import subprocess
 import sys
 import time
@@ -32,6 +31,7 @@ from test_link_support import free_udp_port
 from companion.params import load_named
 from companion.params.wiring import load_wiring
 from sitl_bridge.mavlink.config import BridgeParams
+from sitl_bridge.process import interrupt
 
 pytestmark = pytest.mark.sim
 
@@ -67,16 +67,6 @@ def _burners(n: int, cpu: int) -> Iterator[list[subprocess.Popen[bytes]]]:
         for p in procs:
             p.kill()
             p.wait()
-
-
-def _stop(process: subprocess.Popen[bytes]) -> None:
-    if process.poll() is None:
-        process.send_signal(signal.SIGINT)
-    try:
-        process.wait(timeout=15)
-    except subprocess.TimeoutExpired:
-        process.kill()
-        process.wait()
 
 
 def _params(target: Path) -> Path:
@@ -182,7 +172,7 @@ def _run(
         _wait_time(gcs, sim_s + 0.1, procs)
     finally:
         for p in reversed(procs):
-            _stop(p)
+            interrupt(p, 15.0)
         gcs.close()
     text = companion_log.read_text(errors="replace")
     assert "Traceback" not in text, text[-3000:]

@@ -4,7 +4,6 @@ documented protocol (sitl_bridge/README.md): it answers LS_TICK k with LS_DONE k
 from __future__ import annotations
 
 import os
-import signal
 import socket
 import subprocess
 import sys
@@ -18,6 +17,8 @@ os.environ.setdefault("MAVLINK20", "1")
 
 import pytest
 from pymavlink import mavutil
+
+from sitl_bridge.process import interrupt
 
 REPO = Path(__file__).resolve().parents[1]
 R = mavutil.mavlink
@@ -63,13 +64,7 @@ def bridge(
     try:
         yield companion, gcs, process
     finally:
-        if process.poll() is None:
-            process.send_signal(signal.SIGINT)
-        try:
-            process.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            process.kill()
-            process.wait()
+        interrupt(process)
         companion.close()
         gcs.close()
         log.seek(0)

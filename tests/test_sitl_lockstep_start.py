@@ -6,7 +6,6 @@ A pymavlink stand-in for the companion speaks the lockstep protocol (sitl_bridge
 from __future__ import annotations
 
 import os
-import signal
 import socket
 import subprocess
 import sys
@@ -25,6 +24,7 @@ from pymavlink import mavutil
 from companion.params.schema import ParamError
 from sitl_bridge.bridge import Bridge, BridgeConfig, ClockMode
 from sitl_bridge.plant_factory import PlantChoiceError
+from sitl_bridge.process import interrupt
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -50,13 +50,7 @@ def bridge(*args: str) -> Iterator[mavutil.mavfile]:
     try:
         yield companion
     finally:
-        if process.poll() is None:
-            process.send_signal(signal.SIGINT)
-        try:
-            process.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            process.kill()
-            process.wait()
+        interrupt(process)
         companion.close()
         log.seek(0)
         err = log.read()

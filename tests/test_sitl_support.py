@@ -21,6 +21,8 @@ os.environ.setdefault("MAVLINK20", "1")
 import pytest
 from pymavlink import mavutil
 
+from sitl_bridge.process import interrupt
+
 REPO = Path(__file__).resolve().parents[1]
 SHARED = Path(__file__).resolve().parents[2] / "shared" / "missions-real"
 CAPACITY = 60
@@ -48,12 +50,7 @@ def start_bridge(
 
 def stop_bridge(process: subprocess.Popen[bytes], log: Path) -> None:
     """SIGINT, as a user's Ctrl-C; killed after 10 s. The bridge must have logged no traceback."""
-    process.send_signal(signal.SIGINT)
-    try:
-        process.wait(timeout=10)
-    except subprocess.TimeoutExpired:
-        process.kill()
-        process.wait()
+    interrupt(process)
     assert b"Traceback" not in log.read_bytes(), log.read_text()
 
 

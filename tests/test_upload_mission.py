@@ -7,7 +7,6 @@ from __future__ import annotations
 import contextlib
 import json
 import os
-import signal
 import socket
 import subprocess
 import sys
@@ -23,6 +22,7 @@ from pymavlink import mavutil
 
 from companion.missionfile import PlanType, load_plan_file
 from companion.missionfile.wire import expected_upload
+from sitl_bridge.process import interrupt
 
 REPO = Path(__file__).resolve().parents[1]
 TOOL = REPO / "tools" / "upload_mission.py"
@@ -100,12 +100,7 @@ def _bridge(flavour: str, gcs_port: int, log: Path) -> Iterator[RunningBridge]:
     try:
         yield RunningBridge(flavour, gcs_port, process)
     finally:
-        process.send_signal(signal.SIGINT)
-        try:
-            process.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            process.kill()
-            process.wait()
+        interrupt(process)
         assert b"Traceback" not in log.read_bytes(), log.read_text()
 
 

@@ -16,7 +16,6 @@ from __future__ import annotations
 import asyncio
 import json
 import math
-import signal
 import socket
 import subprocess
 import sys
@@ -28,6 +27,8 @@ from pathlib import Path
 from typing import Any
 
 from pymavlink import mavutil
+
+from sitl_bridge.process import interrupt
 
 __all__ = ["mission_upload", "sitl_runs"]
 
@@ -72,12 +73,7 @@ def _bridge(gcs_port: int) -> Iterator[subprocess.Popen[bytes]]:
     try:
         yield proc
     finally:
-        proc.send_signal(signal.SIGINT)
-        try:
-            proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
+        interrupt(proc)
 
 
 def _points(n: int) -> list[tuple[int, int, float]]:

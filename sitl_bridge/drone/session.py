@@ -18,7 +18,6 @@ import math
 import os
 import re
 import select
-import signal
 import socket
 import subprocess
 import sys
@@ -40,6 +39,7 @@ from companion.frames import GeoPoint, geodetic_from_ned
 from companion.link.modes import Flavour
 from companion.params import load_named
 from companion.wire_units import degE7_from_deg
+from sitl_bridge.process import interrupt
 
 __all__ = [
     "HOME",
@@ -310,16 +310,6 @@ def met_figures(text: str) -> tuple[float, float]:
     return float(m.group(1)), float(m.group(2))
 
 
-def _stop(process: subprocess.Popen[bytes]) -> None:
-    if process.poll() is None:
-        process.send_signal(signal.SIGINT)
-        try:
-            process.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            process.kill()
-            process.wait()
-
-
 @contextmanager
 def coop_sitl(tmp_path: Path, drone_autopilot: str = "ardupilot") -> Iterator[CoopSitl]:
     gcs, companion, drone, drone_companion, drone_gcs = (free_udp_port() for _ in range(5))
@@ -379,7 +369,7 @@ def coop_sitl(tmp_path: Path, drone_autopilot: str = "ardupilot") -> Iterator[Co
         for link in links:
             link.close()
         for p in reversed(procs):
-            _stop(p)
+            interrupt(p)
         relay.stop.set()
         if thread.is_alive():
             thread.join()
