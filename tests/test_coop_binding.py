@@ -6,9 +6,11 @@ COMMAND_ACK, the rover's GUIDED target and modes, the autopilot's echo, a GCS ta
 
 from __future__ import annotations
 
+import shutil
 import threading
 import time
 from collections.abc import Iterator
+from pathlib import Path
 from typing import Any
 
 import pytest
@@ -26,14 +28,16 @@ from companion.coop.service import (
     CoopCommand,
 )
 from companion.frames import geodetic_from_ned
+from companion.gcs.registry import ParamRegistry
 from companion.link.autopilot import AutopilotLink
 from companion.link.modes import Mode
 from companion.mission.fence import Fence
 from companion.mission.goal import GoalKind
-from companion.params import defaults
+from companion.params import defaults, params_dir
 from companion.runtime.app import Runtime
 from companion.runtime.behaviour import GuidedTarget
 from companion.runtime.coop_binding import RuntimeCoop
+from companion.runtime.cores import tuning_sets
 from companion.runtime.nav import NavState
 from companion.runtime.params import LinkParams
 
@@ -174,6 +178,27 @@ def test_following_drives_through_an_aim_point_at_the_follow_speed_into_the_runt
     assert goal.kind is GoalKind.DRIVE and goal.speed_mps == 0.3 and not goal.stop_at_target
     goal = Runtime._drive_to((target.north_m, target.east_m), nav, 0.3, 0.5)
     assert goal.kind is GoalKind.HOLD  # a point to stop at, within the acceptance radius
+
+
+def test_follow_parameters_set_from_a_gcs_apply_at_the_next_tick(rig: Rig, tmp_path: Path) -> None:
+    shutil.copytree(params_dir(), tmp_path / "params")
+    registry = ParamRegistry(
+        tuning_sets(tmp_path / "params"), tmp_path / "params", tmp_path / "overrides.yaml"
+    )
+    assert "coop" in registry and registry.entry("CO_FOL_AIM_DISTA") is not None
+    rig.coop.bind(
+        rig.link, lambda _severity, text: rig.said.append(text), lambda: registry.get("coop")
+    )
+    rig.tick(1.0, Mode.GUIDED, None)
+    service = rig.coop.service
+    assert service is not None
+    assert service.command(MAV_CMD_DO_FOLLOW, 2.0) == MAV_RESULT_ACCEPTED
+    target = rig.tick(1.2, Mode.GUIDED, None)  # the drone 40 m north, hovering
+    assert target is not None and target.north_m == pytest.approx(1.0, abs=0.01)
+    registry.set("CO_FOL_AIM_DISTA", 2.5)  # as a PARAM_SET from a ground station lands
+    target = rig.tick(1.4, Mode.GUIDED, None)
+    assert target is not None and target.north_m == pytest.approx(2.5, abs=0.01)
+    assert rig.coop.params.follow.aim_distance_m == 2.5
 
 
 def test_a_gcs_target_to_the_companion_takes_over_from_a_behaviour(rig: Rig) -> None:

@@ -118,6 +118,10 @@ class ParamRegistry:
         self._by_id = by_id
         self._load_overrides()
 
+    def __contains__(self, set_name: object) -> bool:
+        """Whether the set is served (an optional set with a bad file is left out)."""
+        return set_name in self._values
+
     def get(self, set_name: str) -> Any:
         """The live instance of a set (read it each tick: GCS edits replace it)."""
         return self._values[set_name]

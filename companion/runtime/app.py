@@ -118,7 +118,8 @@ class Runtime:
         self.runlog = RunLog(config.log_dir / "run.csv") if config.log_dir else None
         self.coop = coop  # the drone link and the cooperative behaviours (coop_binding)
         if coop is not None:
-            coop.bind(link, self.announcer.say)
+            live = (lambda: registry.get("coop")) if "coop" in registry else None
+            coop.bind(link, self.announcer.say, live)
         self.reference: GeoPoint | None = None
         self.target: GuidedTarget | None = None
         self.activity = Activity.IDLE

@@ -17,6 +17,11 @@ the drone's autopilot, beside the rover's. The runtime then calls, on its own cl
 
 Targets are not announced one by one (they change every update while following): the service
 says a behaviour's start, stop, meeting and fence moves.
+
+The parameters are the GCS's (`CO_*`, component 191, `companion.runtime.cores`): `bind` takes
+the registry's live set and each tick uses what it holds, so a follow standoff or a meeting
+gain set from a ground station applies at once; the drone's system id and the link rates are
+read when the drone link opens (a restart applies them).
 """
 
 from __future__ import annotations
@@ -76,13 +81,23 @@ class RuntimeCoop:
         self.sysid = autopilot_sysid
         self._drone = drone
         self.service: CoopService | None = None
+        self._live: Callable[[], CoopParams] | None = None
         self._link: AutopilotLink | None = None
         self._holding = False
         self._next_mode_s = float("-inf")
 
-    def bind(self, link: AutopilotLink, say: Callable[[int, str], None]) -> None:
-        """Attach to the runtime's autopilot link and its STATUSTEXT announcer."""
+    def bind(
+        self,
+        link: AutopilotLink,
+        say: Callable[[int, str], None],
+        params: Callable[[], CoopParams] | None = None,
+    ) -> None:
+        """Attach to the runtime's autopilot link, its STATUSTEXT announcer and, if given,
+        the live parameter set (the GCS registry's)."""
         self._link = link
+        self._live = params
+        if params is not None:
+            self.params = params()
         self.service = CoopService(self.params, self._drone, self.clock, say)
 
     def _bound(self) -> tuple[AutopilotLink, CoopService]:
@@ -125,6 +140,8 @@ class RuntimeCoop:
     ) -> GuidedTarget | None:
         """The runtime's GUIDED target after this tick's cooperation step (module doc)."""
         link, service = self._bound()
+        if self._live is not None:
+            self.params = service.params = self._live()
         fix = VehicleFix(nav.north_m, nav.east_m, 0.0, *nav.vel_ne_mps) if nav.valid else None
         order = service.tick(RoverView(t_s, reference, fix, link.connected, fence))
         if order is not None and order.hold:

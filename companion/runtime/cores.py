@@ -49,6 +49,8 @@ OPTIONAL_SETS: tuple[tuple[str, str, str, str, str, bool], ...] = (
         "EstimationParams",
         True,
     ),
+    # Read at start by the drone link (--drone-url) too, so a bad file stops start-up there.
+    ("coop", "CO", "tuning/coop.yaml", "companion.coop.params", "CoopParams", False),
 )
 
 
