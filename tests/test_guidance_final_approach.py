@@ -151,16 +151,7 @@ def test_a_goal_jumping_beside_the_rover_gives_no_pivot() -> None:
 
 
 def test_stop_waits_for_rest_and_the_point_behind_brakes() -> None:
-    base = GuidanceInputs(
-        position_ne_m=(GOAL[0] - 0.1, 0.03),
-        yaw_rad=0.0,
-        ground_velocity_ne_mps=(0.2, 0.0),
-        yaw_rate_radps=0.0,
-        leg_start_ne_m=(0.0, 0.0),
-        leg_end_ne_m=GOAL,
-        is_final=True,
-        speed_limit_mps=0.5,
-    )
+    base = _near(position_ne_m=(GOAL[0] - 0.1, 0.03))
     st, out = step(GuidanceState(), base, GP, DT_S)
     assert out.manoeuvre is Manoeuvre.APPROACH and out.steer_frozen and not out.braking
     assert out.along_heading_m == pytest.approx(0.1)
@@ -174,16 +165,7 @@ def test_stop_waits_for_rest_and_the_point_behind_brakes() -> None:
 
 
 def test_freeze_ends_with_the_leg_and_far_from_the_point() -> None:
-    near = GuidanceInputs(
-        position_ne_m=(GOAL[0] - 0.1, 0.0),
-        yaw_rad=0.0,
-        ground_velocity_ne_mps=(0.2, 0.0),
-        yaw_rate_radps=0.0,
-        leg_start_ne_m=(0.0, 0.0),
-        leg_end_ne_m=GOAL,
-        is_final=True,
-        speed_limit_mps=0.5,
-    )
+    near = _near()
     st, out = step(GuidanceState(), near, GP, DT_S)
     assert out.steer_frozen
     # Pushed far off (beyond approach_exit_radius): steering again, in MOVE.

@@ -67,14 +67,19 @@ def _tick(actuators: RoboClawActuators, duty: float) -> None:
     actuators.set_duties({a: duty for a in actuators._slots})
 
 
+def _per_tick(actuators, ticks: int = 10) -> dict[str, float]:  # type: ignore[no-untyped-def]
+    """Exchanges per port and tick over `ticks` ticks."""
+    before = _exchanges(actuators)
+    for k in range(ticks):
+        _tick(actuators, 0.01 * k)
+    after = _exchanges(actuators)
+    return {name: (after[name] - before[name]) / ticks for name in after}
+
+
 def test_a_tick_is_three_exchanges_per_port_and_one_for_the_knees(rig) -> None:  # type: ignore[no-untyped-def]
     _, _, actuators, _ = rig
     _tick(actuators, 0.0)  # the first feedback also reads the currents once
-    before = _exchanges(actuators)
-    for k in range(10):
-        _tick(actuators, 0.01 * k)
-    after = _exchanges(actuators)
-    per_tick = {name: (after[name] - before[name]) / 10 for name in after}
+    per_tick = _per_tick(actuators)
     # Encoders (78), speeds (108), duties (34) on each RoboClaw port; one read on the knee board.
     assert per_tick == {
         "wheels_front": 3.0,
@@ -142,11 +147,7 @@ def test_wheel_positions_at_the_health_rate_save_a_round_trip_per_wheel_port(
     assert first[wheel].position_counts == 1234 * sign
     actuators.read_knees()
     actuators.set_duties({a: 0.0 for a in actuators._slots})
-    before = _exchanges(actuators)
-    for k in range(10):
-        _tick(actuators, 0.01 * k)
-    after = _exchanges(actuators)
-    per_tick = {name: (after[name] - before[name]) / 10 for name in after}
+    per_tick = _per_tick(actuators)
     # Speeds (108) and duties (34) on the wheel ports; the leg ports keep their encoders (78).
     assert per_tick == {
         "wheels_front": 2.0,
