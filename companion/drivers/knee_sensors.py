@@ -26,6 +26,7 @@ from __future__ import annotations
 import logging
 import struct
 from dataclasses import dataclass
+from typing import Any
 
 from companion.clock import Clock
 from companion.drivers.roboclaw_link import PacketSerialPort, PendingExchange, RoboClawError
@@ -79,6 +80,10 @@ class KneeSensorBoard:
 
     def finish_read(self, pending: PendingExchange) -> KneeReading:
         return self._reading(self._counts(self.port.finish(pending)))
+
+    def conclude_read(self, pending: PendingExchange, outcome: Any) -> KneeReading:
+        """The reading from a first attempt's outcome (`roboclaw_link.await_replies`)."""
+        return self._reading(self._counts(self.port.conclude(pending, outcome)))
 
     def read_counts(self) -> tuple[int, int, int, int]:
         """Raw counts of inputs 0 to 3."""

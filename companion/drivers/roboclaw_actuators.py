@@ -34,7 +34,7 @@ from companion.drivers.roboclaw import (
     describe_status,
     duties_payload,
 )
-from companion.drivers.roboclaw_link import PacketSerialPort, PendingExchange
+from companion.drivers.roboclaw_link import PacketSerialPort, PendingExchange, await_replies
 from companion.params.vehicle import VehicleParams
 from companion.params.wiring import (
     Actuator,
@@ -215,14 +215,17 @@ class RoboClawActuators:
         is none yet)."""
         t_s = self._clock.now_s()
         self._knees_taken = None
-        knees = self.knees.start_read() if self.knees is not None else None
+        board = self.knees
+        knees = (board.port, board.start_read()) if board is not None else None
         try:
             due = self._tick_encoder_units | (self._units.keys() - self._encoders.keys())
-            self._encoders.update(self._read_all(Cmd.READ_ENCODERS, 8, due))
+            starts = self._read_starts(Cmd.READ_ENCODERS, 8, due)
+            self._encoders.update(self._overlapped(starts, knees, self._keep_knees))
             encoders = self._encoders
         finally:
-            if knees is not None and self.knees is not None:
-                self._knees_taken = self._finish_knees(self.knees, knees)
+            if knees is not None and board is not None and self._knees_taken is None:
+                # The round failed before it read the knees: their answer on its own.
+                self._knees_taken = self._finish_knees(board, knees[1])
         speeds = self._read_all(Cmd.READ_AVERAGE_SPEEDS, 8)
         if not self._currents:
             self._currents = self._read_all(Cmd.READ_CURRENTS, 4)
@@ -242,41 +245,70 @@ class RoboClawActuators:
             )
         return out
 
+    def _keep_knees(self, pending: PendingExchange, outcome: Any) -> None:
+        if self.knees is not None:
+            self._knees_taken = self._finish_knees(self.knees, pending, outcome)
+
     @staticmethod
-    def _finish_knees(board: KneeSensorBoard, pending: PendingExchange) -> KneeReading | Exception:
+    def _finish_knees(
+        board: KneeSensorBoard, pending: PendingExchange, outcome: Any = None
+    ) -> KneeReading | Exception:
+        """The board's reading from its first attempt's `outcome` (or, None, a wait of its
+        own), or the error it ended with."""
         try:
-            return board.finish_read(pending)
+            if outcome is None:
+                return board.finish_read(pending)
+            return board.conclude_read(pending, outcome)
         except Exception as exc:  # kept for read_knees, which reports it; feedback goes on
             return exc
+
+    def _read_starts(
+        self, command: Cmd, data_bytes: int, keys: AbstractSet[UnitKey] | None = None
+    ) -> dict[UnitKey, Callable[[], PendingExchange]]:
+        return {
+            k: _read_starter(u, command, data_bytes)
+            for k, u in self._units.items()
+            if keys is None or k in keys
+        }
 
     def _read_all(
         self, command: Cmd, data_bytes: int, keys: AbstractSet[UnitKey] | None = None
     ) -> dict[UnitKey, Any]:
         """One read of every unit (of `keys` when given), ports overlapped."""
-        starts = {
-            k: _read_starter(u, command, data_bytes)
-            for k, u in self._units.items()
-            if keys is None or k in keys
-        }
-        return self._overlapped(starts)
+        return self._overlapped(self._read_starts(command, data_bytes, keys))
 
     def _overlapped(
-        self, starts: Mapping[UnitKey, Callable[[], PendingExchange]]
+        self,
+        starts: Mapping[UnitKey, Callable[[], PendingExchange]],
+        extra: tuple[PacketSerialPort, PendingExchange] | None = None,
+        take_extra: Callable[[PendingExchange, Any], None] | None = None,
     ) -> dict[UnitKey, Any]:
         """Run one exchange per unit, at most one outstanding per port at a time.
 
-        Each round sends on every port that has work before reading any answer, so the
-        round trips of separate USB devices overlap instead of adding up.
+        Each round sends on every port that has work before reading any answer, and waits
+        on all of them at once (`await_replies`), so the round trips of separate USB devices
+        overlap instead of adding up. `extra`, an exchange already started on a port of its
+        own (the knee board), is waited on in the first round; `take_extra` gets its first
+        attempt's outcome before any unit's failure is raised.
         """
         remaining = dict(starts)
         results: dict[UnitKey, Any] = {}
-        while remaining:
+        while remaining or extra is not None:
             this_round: dict[UnitKey, PendingExchange] = {}
             for key in list(remaining):
                 if all(key[0] != other[0] for other in this_round):
                     this_round[key] = remaining.pop(key)()
-            for key, pending in this_round.items():
-                results[key] = self._units[key].port.finish(pending)
+            exchanges = [(self._units[k].port, p) for k, p in this_round.items()]
+            if extra is not None:
+                exchanges.append(extra)
+            outcomes = await_replies(exchanges)
+            if extra is not None:
+                if take_extra is not None:
+                    take_extra(extra[1], outcomes[-1])
+                extra = None
+                outcomes.pop()
+            for (key, pending), outcome in zip(this_round.items(), outcomes, strict=True):
+                results[key] = self._units[key].port.conclude(pending, outcome)
         return results
 
     def reset_encoders(self) -> None:
