@@ -335,6 +335,8 @@ def test_lockstep_answers_each_tick_at_the_bridge_time(rig: Rig) -> None:
         stop.set()
         thread.join()
     assert rig.runtime.ticks == 5
+    # Each tick's run-log row is written after its LS_DONE (Runtime.after_answer), none lost.
+    assert rig.runtime.runlog is not None and rig.runtime.runlog.rows == 5
 
 
 def test_run_log_loads_in_one_line(rig: Rig, tmp_path: Path) -> None:

@@ -68,6 +68,9 @@ class RuntimeConfig:
     overrides_path: Path | None
 
 
+_RowRecord = tuple[float, LoopCounters, Any, NavState, Goal, ControlOutput, dict[Actuator, float]]
+
+
 class Runtime:
     def __init__(
         self,
@@ -133,6 +136,7 @@ class Runtime:
         self.last_duties: dict[Actuator, float] = {}
         self.last_output: ControlOutput | None = None
         self._end_handled = False
+        self._pending_row: _RowRecord | None = None  # the last tick's row, for after_answer
 
     @property
     def command_faults(self) -> int:
@@ -186,6 +190,14 @@ class Runtime:
         """Read, decide, command: one control step at the clock's current time."""
         self.dispatch(self.link.poll())
         self.control()
+        self.after_answer()
+
+    def after_answer(self) -> None:
+        """What nothing on the wire waits for, of the last `control`: its run-log row (after
+        LS_DONE in `run_lockstep`, while the bridge steps; right after `control` in `tick`)."""
+        pending, self._pending_row = self._pending_row, None
+        if pending is not None and self.runlog is not None:
+            self.runlog.write(tick_row(*pending, self.pipeline.signal_names))
 
     def control(self) -> None:
         t_s = self.clock.now_s()
@@ -368,12 +380,10 @@ class Runtime:
             self.link.mode_name,
             self.activity.value,
         )
-        row = tick_row(
-            t_s, counters, self.missions.state, nav, goal, out, duties, self.pipeline.signal_names
-        )
-        self.runlog.write(row)
+        self._pending_row = (t_s, counters, self.missions.state, nav, goal, out, duties)
 
     def close(self) -> None:
+        self.after_answer()
         try:
             self.actuators.stop()
         except (RoboClawError, OSError) as e:

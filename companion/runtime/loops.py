@@ -55,8 +55,10 @@ def run_lockstep(
     time t_k (the bridge sends everything of step k, and its answers to what this companion
     sent in tick k-1, before LS_TICK k); the link's own periodic traffic (heartbeat, stream
     requests) goes out inside the tick; and every message this companion sends in tick k
-    precedes its LS_DONE k, so the bridge has handled all of it before it steps to k+1. A
-    retransmitted LS_TICK of the tick already run is answered again, not run again.
+    precedes its LS_DONE k, so the bridge has handled all of it before it steps to k+1. What
+    nothing on the wire waits for (`Runtime.after_answer`: the run-log row) comes after
+    LS_DONE k, in the bridge's step. A retransmitted LS_TICK of the tick already run is
+    answered again, not run again.
 
     Returns the lockstep client, whose counters tell how the run went."""
     if not isinstance(runtime.clock, ManualClock):
@@ -82,4 +84,5 @@ def run_lockstep(
         inbox = []
         runtime.control()
         client.done(link.mav, tick)
+        runtime.after_answer()  # the run-log row, while the bridge steps
     return client
