@@ -47,7 +47,10 @@ class Actuation:
         self._keys = {a: a.key for a in (*self._wheel.values(), *self._leg.values())}
         self._wheel_cpr = counts_per_rad(vehicle, ActuatorKind.WHEEL)
         self._leg_cpr = counts_per_rad(vehicle, ActuatorKind.LEG)
-        self.power = PowerLedger()  # energy per motor, for battery sizing (thesis §10)
+        self._power = PowerLedger()  # energy per motor, for battery sizing (thesis §10)
+        # The steps' powers not yet in the ledger: nothing in a tick reads the ledger, so the
+        # bridge folds them in (`settle`) once the companion has its tick's telemetry.
+        self._unrecorded: list[tuple[dict[str, float], float]] = []
         self.currents: dict[Actuator, float] = dict.fromkeys(self._keys, 0.0)
 
     def leg_duties(self, bus: RoboClawBus) -> dict[Wheel, float]:
@@ -76,12 +79,26 @@ class Actuation:
             self.currents[wheel] = wheels[w].current_a
             self.currents[leg] = legs[w].current_a
         battery.draw(pack_current_a(power_w, self._idle_w, volts), dt_s)
-        self.power = record(self.power, power_w, self._idle_w, dt_s)
+        self._unrecorded.append((power_w, dt_s))
         plant.step(
             dt_s,
             {w: o.torque_nm for w, o in wheels.items()},
             {w: o.torque_nm for w, o in legs.items()},
         )
+
+    @property
+    def power(self) -> PowerLedger:
+        """Energy per motor up to the last step."""
+        self.settle()
+        return self._power
+
+    def settle(self) -> None:
+        """Fold the steps' powers into the ledger, in order (the same sums as step by step)."""
+        ledger, idle_w = self._power, self._idle_w
+        for power_w, dt_s in self._unrecorded:
+            ledger = record(ledger, power_w, idle_w, dt_s)
+        self._power = ledger
+        self._unrecorded.clear()
 
     def feed_back(self, plant: Plant, bus: RoboClawBus, battery_v: float) -> None:
         """Encoders, speeds, currents, knee angles and pack voltage to the controllers."""

@@ -296,22 +296,26 @@ class Bridge:
         self.actuation.feed_back(self.plant, self.bus, self.battery.voltage_v)
         health = SensorHealth(int(self.gps.fix_type), self.battery.state.soc)
         # Everything the tick sends on a link leaves in order as one datagram (links.py),
-        # LS_TICK last: a dozen system calls (and as many wake-ups of the companion) fewer.
-        with self.gcs.batch(), self.companion.batch():
-            # Read what arrived during the physics first, so a slow step is never mistaken for
-            # a silent client by the protocol timers (mission retries, GCS failsafe).
-            self._receive_mavlink()
-            for reply in self.autopilot.update(t_s, health):
-                self.router.send_reply(reply.message)
-            self._snapshot = self._make_snapshot()
-            self.autopilot.snapshot = self._snapshot
-            self._send_telemetry()
-            if self.drone is not None:
-                self.drone.step(t_s)  # the drone's own telemetry goes out on its link
+        # LS_TICK last. The companion's datagram leaves first: what its tick k does not read
+        # (the GCS telemetry, the energy ledger) is done after it, while the companion computes.
+        with self.gcs.batch():
+            with self.companion.batch():
+                # Read what arrived during the physics first, so a slow step is never mistaken
+                # for a silent client by the protocol timers (mission retries, GCS failsafe).
+                self._receive_mavlink()
+                for reply in self.autopilot.update(t_s, health):
+                    self.router.send_reply(reply.message)
+                self._snapshot = self._make_snapshot()
+                self.autopilot.snapshot = self._snapshot
+                built = self._send_telemetry(self.companion, {})
+                if self.drone is not None:
+                    self.drone.step(t_s)  # the drone's own telemetry goes out on its link
+                if self.config.clock is ClockMode.LOCKSTEP:
+                    self.companion.send(ls.tick_message(self.k, t_s))
             if self.config.clock is ClockMode.LOCKSTEP:
-                self.companion.send(ls.tick_message(self.k, t_s))
-        if self.config.clock is ClockMode.LOCKSTEP:
-            self.lockstep.sent(self.k, self.wall.now_s())
+                self.lockstep.sent(self.k, self.wall.now_s())
+            self._send_telemetry(self.gcs, built)  # sent before anything of step k + 1
+        self.actuation.settle()
 
     def _wheel_duty(self) -> dict[Wheel, float]:
         out = self.autopilot.outputs()
@@ -335,17 +339,20 @@ class Bridge:
             status=self.autopilot.status(),
         )
 
-    def _send_telemetry(self) -> None:
-        built: dict[str, mav.MAVLink_message | None] = {}
-        for link in self.router.links:
-            for name in link.scheduler.due(self.t_s):
-                if name not in built:
-                    built[name] = telemetry.build(name, self._snapshot)
-                msg = built[name]
-                if msg is not None:
-                    link.send(msg)
-                if name == "HEARTBEAT":
-                    self._last_heartbeat_wall_s = self.wall.now_s()
+    def _send_telemetry(
+        self, link: Link, built: dict[str, mav.MAVLink_message | None]
+    ) -> dict[str, mav.MAVLink_message | None]:
+        """Send `link` the streams due now; `built`: the messages of this tick already built
+        (for the other link), added to and returned."""
+        for name in link.scheduler.due(self.t_s):
+            if name not in built:
+                built[name] = telemetry.build(name, self._snapshot)
+            msg = built[name]
+            if msg is not None:
+                link.send(msg)
+            if name == "HEARTBEAT":
+                self._last_heartbeat_wall_s = self.wall.now_s()
+        return built
 
     # --- routing ---------------------------------------------------------------------------------
 

@@ -16,10 +16,9 @@ frames the link sends are held and go out at the end, in order, as few datagrams
 
 from __future__ import annotations
 
-import contextlib
 import logging
 import os
-from collections.abc import Iterator
+from types import TracebackType
 
 os.environ.setdefault("MAVLINK20", "1")  # before mavutil is imported (SPEC §13)
 
@@ -64,6 +63,39 @@ class _FrameHold:
         self.frames.append(bytes(buf))
 
 
+class _Batch:
+    """`Link.batch()`: a context manager as a class, not a generator (it runs several times
+    a tick)."""
+
+    def __init__(self, link: Link) -> None:
+        self._link = link
+        self._outer = False
+
+    def __enter__(self) -> None:
+        link = self._link
+        self._outer = link._hold is None
+        if self._outer:
+            hold = _FrameHold()
+            mav_out = link._conn.mav
+            self._own_file = mav_out.file
+            link._hold, mav_out.file = hold, hold
+
+    def __exit__(
+        self,
+        kind: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        if not self._outer:
+            return  # a nested batch joins the outer one
+        link = self._link
+        hold = link._hold
+        link._hold, link._conn.mav.file = None, self._own_file
+        if hold is not None:
+            for datagram in datagrams(hold.frames):
+                link._write(datagram)
+
+
 def datagrams(frames: list[bytes], max_bytes: int = DATAGRAM_MAX_BYTES) -> list[bytes]:
     """Whole frames, in order, joined into as few datagrams of at most `max_bytes` as fit
     (a frame longer than that alone goes as its own datagram)."""
@@ -99,6 +131,8 @@ class Link:
         except OSError as exc:
             raise LinkError(f"{name} link {url!r}: {exc.strerror or exc}") from exc
         self._conn.mav.robust_parsing = True
+        # UDP: one read per datagram, every frame in it parsed at once (`receive`).
+        self._datagrams = isinstance(self._conn, mavutil.mavudp)
         self.received = 0
         self.bad_data = 0  # frames that failed framing, CRC or signature
         self.guard: LinkGuard | None = None
@@ -126,15 +160,9 @@ class Link:
         """Every message waiting (non-blocking); bad packets are dropped and counted."""
         out: list[mav.MAVLink_message] = []
         self.refresh_signing()
-        while True:
-            try:
-                msg = self._conn.recv_msg()
-            except (OSError, ConnectionError) as exc:
-                log.debug("%s link receive: %s", self.name, exc)
-                break
-            if msg is None:
-                break
-            if msg.get_type() == "BAD_DATA" or msg.get_type().startswith("UNKNOWN_"):
+        for msg in self._frames() if self._datagrams else self._messages():
+            kind = msg.get_type()
+            if kind == "BAD_DATA" or kind.startswith("UNKNOWN_"):
                 # pymavlink returns ids outside the dialect without checking their CRC (it
                 # has no CRC_EXTRA for them); the MAVLink C library ArduPilot uses fails them.
                 self.bad_data += 1
@@ -146,6 +174,42 @@ class Link:
                 if not admitted:
                     continue
             self.received += 1
+            out.append(msg)
+        return out
+
+    def _frames(self) -> list[mav.MAVLink_message]:
+        """The frames of the datagrams waiting, parsed a datagram at a time. pymavlink's
+        per-message bookkeeping (`post_message`: message copies by type, loss counters) is
+        skipped: nothing here reads it, and the one part of it the wire could need, learning
+        a signing link id from a vehicle's heartbeat, never applies to the autopilot's side."""
+        conn = self._conn
+        frames: list[mav.MAVLink_message] = []
+        while True:
+            try:
+                data = conn.recv()  # mavudp.recv: also learns a udpin peer's address
+                if not data:
+                    break
+                if conn.first_byte:
+                    conn.auto_mavlink_version(data)
+                parsed = conn.mav.parse_buffer(data)
+            except (OSError, ConnectionError) as exc:
+                log.debug("%s link receive: %s", self.name, exc)
+                break
+            if parsed:
+                frames.extend(parsed)
+        return frames
+
+    def _messages(self) -> list[mav.MAVLink_message]:
+        """A stream link's messages, through pymavlink's own reader (TCP reconnects)."""
+        out: list[mav.MAVLink_message] = []
+        while True:
+            try:
+                msg = self._conn.recv_msg()
+            except (OSError, ConnectionError) as exc:
+                log.debug("%s link receive: %s", self.name, exc)
+                break
+            if msg is None:
+                break
             out.append(msg)
         return out
 
@@ -166,23 +230,10 @@ class Link:
             return
         self._write(bytes(msg.get_msgbuf()))
 
-    @contextlib.contextmanager
-    def batch(self) -> Iterator[None]:
+    def batch(self) -> _Batch:
         """Hold what is sent and forwarded inside, then send it in order, in as few datagrams
         as fit (module doc). Nested batches join the outer one."""
-        if self._hold is not None:
-            yield
-            return
-        hold = _FrameHold()
-        mav_out = self._conn.mav
-        own_file = mav_out.file
-        self._hold, mav_out.file = hold, hold
-        try:
-            yield
-        finally:
-            self._hold, mav_out.file = None, own_file
-            for datagram in datagrams(hold.frames):
-                self._write(datagram)
+        return _Batch(self)
 
     def _write(self, data: bytes) -> None:
         try:

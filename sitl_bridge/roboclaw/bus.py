@@ -24,7 +24,7 @@ import json
 import logging
 import os
 import tty
-from collections.abc import Collection, Mapping
+from collections.abc import Callable, Collection, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -34,7 +34,7 @@ from companion.drivers.packet_serial import ADDRESS_MAX, ADDRESS_MIN, WRITE_PAYL
 from companion.geometry import Wheel
 from companion.params.vehicle import VehicleParams
 from companion.params.wiring import Actuator, ActuatorKind, Channel, WiringParams
-from sitl_bridge.roboclaw.framing import PacketReceiver
+from sitl_bridge.roboclaw.framing import Packet, PacketReceiver
 from sitl_bridge.roboclaw.knee_board import EmulatedKneeBoard
 from sitl_bridge.roboclaw.unit import ChannelState, EmulatedRoboClaw, UnitFault
 
@@ -53,6 +53,7 @@ class _Pty:
     slave_fd: int  # held open so the master never sees a hang-up between client sessions
     path: str
     receiver: PacketReceiver
+    answer: Callable[[Packet, float], bytes | None]  # the reply of the unit or board addressed
 
 
 class RoboClawBus:
@@ -66,15 +67,25 @@ class RoboClawBus:
         self._ptys: dict[str, _Pty] = {}
         try:
             for port in self._units:
-                self._ptys[port] = self._open_pty(port, self._unit_receiver(port))
+                self._ptys[port] = self._open_pty(
+                    port, self._unit_receiver(port), self._unit_answer(port)
+                )
             knee_port = wiring.knee_sensors.port
             knee_address = wiring.knee_sensors.address
             self._ptys[knee_port] = self._open_pty(
-                knee_port, PacketReceiver(lambda a: a == knee_address, {CMD_READ_POTS}, {})
+                knee_port,
+                PacketReceiver(lambda a: a == knee_address, {CMD_READ_POTS}, {}),
+                lambda packet, _t_s: self._knees.handle(packet.command),
             )
         except OSError:
             self.close()
             raise
+        self._by_fd = {p.master_fd: p for p in self._ptys.values()}
+        self._all_units = [u for units in self._units.values() for u in units.values()]
+        # The units' clocks need a tick only when something they run on has moved: simulated
+        # time, a packet, the plant's feedback (`tick` again at the same inputs changes nothing).
+        self._ticked_s: float | None = None
+        self._feedback_moved = True
         for name, p in self._ptys.items():
             log.info("%s on %s", name, p.path)
 
@@ -115,12 +126,23 @@ class RoboClawBus:
 
         return PacketReceiver(accepts, _READS, WRITE_PAYLOAD_BYTES)
 
+    def _unit_answer(self, port: str) -> Callable[[Packet, float], bytes | None]:
+        units = self._units[port]
+        first = next(iter(units.values()))
+
+        def answer(packet: Packet, t_s: float) -> bytes | None:
+            return (units.get(packet.address) or first).handle(packet, t_s)
+
+        return answer
+
     @staticmethod
-    def _open_pty(name: str, receiver: PacketReceiver) -> _Pty:
+    def _open_pty(
+        name: str, receiver: PacketReceiver, answer: Callable[[Packet, float], bytes | None]
+    ) -> _Pty:
         master, slave = os.openpty()
         tty.setraw(slave)
         os.set_blocking(master, False)
-        return _Pty(name, master, slave, os.ttyname(slave), receiver)
+        return _Pty(name, master, slave, os.ttyname(slave), receiver, answer)
 
     # ---- the bridge's side --------------------------------------------------------------
 
@@ -136,53 +158,59 @@ class RoboClawBus:
         tmp.replace(path)  # atomic: a companion polling for the file never reads half of it
 
     def fds(self) -> list[int]:
-        return [p.master_fd for p in self._ptys.values()]
+        return list(self._by_fd)
 
     def serve(self, t_s: float, readable: Collection[int] | None = None) -> None:
         """Answer every complete packet waiting, then advance the units to `t_s`.
 
-        `readable`: the pty descriptors a select found readable, when the caller has just
-        selected on `fds()`; only those are read (the others have nothing to say)."""
-        for name, p in self._ptys.items():
-            if readable is not None and p.master_fd not in readable:
+        `readable`: the descriptors a select found readable (others may be among them), when
+        the caller has just selected on `fds()`; only those ptys are read, once each."""
+        by_fd = self._by_fd
+        arrival_s: float | None = None
+        answered = False
+        for fd in by_fd if readable is None else readable:
+            p = by_fd.get(fd)
+            if p is None:
                 continue
             data = self._drain(p)
             if not data:
                 continue
-            for packet in p.receiver.feed(data, self._clock.now_s()):
-                if name == self._wiring.knee_sensors.port:
-                    reply = self._knees.handle(packet.command)
-                else:
-                    unit = self._unit_for(name, packet.address)
-                    reply = unit.handle(packet, t_s)
-                if reply:
-                    self._write(p, reply)
-        for units in self._units.values():
-            for unit in units.values():
+            if arrival_s is None:
+                arrival_s = self._clock.now_s()  # one stamp for the pass: read microseconds apart
+            packets = p.receiver.feed(data, arrival_s)
+            if not packets:
+                continue
+            answered = True
+            replies = [r for r in (p.answer(packet, t_s) for packet in packets) if r]
+            if replies:
+                self._write(p, replies[0] if len(replies) == 1 else b"".join(replies))
+        if answered or self._feedback_moved or t_s != self._ticked_s:
+            for unit in self._all_units:
                 unit.tick(t_s)
-
-    def _unit_for(self, port: str, address: int) -> EmulatedRoboClaw:
-        units = self._units[port]
-        return units.get(address) or next(iter(units.values()))
+            self._ticked_s = t_s
+            self._feedback_moved = False
 
     @staticmethod
     def _drain(p: _Pty) -> bytes:
         """Everything waiting on the pty. One read takes it all unless it fills the buffer:
         a short read means the pty is empty, so no second system call is made to hear so."""
-        chunks = []
-        while True:
+        try:
+            data = os.read(p.master_fd, _READ_BYTES)
+        except BlockingIOError:
+            return b""
+        except OSError as exc:
+            if exc.errno == errno.EIO:  # no client has the slave open
+                return b""
+            raise
+        if len(data) < _READ_BYTES:
+            return data
+        chunks = [data]
+        while len(chunks[-1]) == _READ_BYTES:
             try:
-                chunk = os.read(p.master_fd, _READ_BYTES)
-            except BlockingIOError:
+                chunks.append(os.read(p.master_fd, _READ_BYTES))
+            except (BlockingIOError, OSError):
                 break
-            except OSError as exc:
-                if exc.errno == errno.EIO:  # no client has the slave open
-                    break
-                raise
-            chunks.append(chunk)
-            if len(chunk) < _READ_BYTES:
-                break
-        return chunks[0] if len(chunks) == 1 else b"".join(chunks)
+        return b"".join(chunks)
 
     @staticmethod
     def _write(p: _Pty, data: bytes) -> None:
@@ -215,6 +243,7 @@ class RoboClawBus:
         Counts may come as floats (angle x counts per radian); the registers hold integers.
         """
         ch, direction = self._channel(actuator)
+        self._feedback_moved = True
         ch.counts = direction * round(position_counts)
         ch.speed_cps = direction * round(speed_counts_per_s)
         ch.current_a = direction * float(current_a)
@@ -255,6 +284,7 @@ class RoboClawBus:
                 with contextlib.suppress(OSError):
                     os.close(fd)
         self._ptys.clear()
+        self._by_fd = {}
 
     def __enter__(self) -> RoboClawBus:
         return self

@@ -9,7 +9,6 @@ too (the real controller waits for bytes that never make sense and drops them on
 from __future__ import annotations
 
 import logging
-import struct
 from collections.abc import Callable, Collection, Mapping
 from dataclasses import dataclass
 
@@ -17,13 +16,11 @@ from companion.drivers.packet_serial import INTER_BYTE_GAP_S, crc16
 
 __all__ = ["Packet", "PacketReceiver"]
 
-_CRC = struct.Struct(">H")
-
 
 log = logging.getLogger(__name__)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Packet:
     address: int
     command: int
@@ -33,7 +30,10 @@ class Packet:
 
 
 class PacketReceiver:
-    """Reassembles packets from bytes stamped with their arrival time on the wire."""
+    """Reassembles packets from bytes stamped with their arrival time on the wire.
+
+    Bytes are parsed where they lie (one slice per write packet, no byte-by-byte deletes);
+    only the tail of an incomplete packet is kept for the next read."""
 
     def __init__(
         self,
@@ -46,51 +46,48 @@ class PacketReceiver:
         self._reads = frozenset(reads)
         self._writes = dict(writes)
         self._gap_s = gap_s
-        self._buf = bytearray()
-        self._last_byte_s: float | None = None
+        self._tail = b""  # the start of a packet not yet complete
+        self._last_byte_s = 0.0
         self.discarded = 0  # packets thrown away (gap, unknown command, stray bytes)
 
     def feed(self, data: bytes, arrival_s: float) -> list[Packet]:
         """Add bytes that arrived at `arrival_s`; return every packet they complete."""
-        if (
-            self._buf
-            and self._last_byte_s is not None
-            and arrival_s - self._last_byte_s > self._gap_s
-        ):
-            log.debug(
-                "inter-byte gap %.1f ms: packet discarded", 1e3 * (arrival_s - self._last_byte_s)
-            )
-            self._buf.clear()
+        if self._tail and arrival_s - self._last_byte_s > self._gap_s:
+            if log.isEnabledFor(logging.DEBUG):
+                gap_ms = 1e3 * (arrival_s - self._last_byte_s)
+                log.debug("inter-byte gap %.1f ms: packet discarded", gap_ms)
+            self._tail = b""
             self.discarded += 1
-        if data:
-            self._last_byte_s = arrival_s
-        self._buf.extend(data)
-        return self._drain()
-
-    def _drain(self) -> list[Packet]:
+        if not data:
+            return []
+        self._last_byte_s = arrival_s
+        buf = self._tail + data if self._tail else data
         out: list[Packet] = []
-        while len(self._buf) >= 2:
-            address, command = self._buf[0], self._buf[1]
-            if not self._accepts(address):
+        accepts, reads, writes = self._accepts, self._reads, self._writes
+        n, i = len(buf), 0
+        while n - i >= 2:
+            address, command = buf[i], buf[i + 1]
+            if not accepts(address):
                 # Not a packet for any unit here: skip the stray byte and resynchronise.
-                del self._buf[0]
+                i += 1
                 self.discarded += 1
                 continue
-            if command in self._reads:
+            if command in reads:
                 out.append(Packet(address, command, b"", False, True))
-                del self._buf[:2]
+                i += 2
                 continue
-            length = self._writes.get(command)
+            length = writes.get(command)
             if length is None:
-                self._buf.clear()
+                i = n  # everything received is dropped
                 self.discarded += 1
                 break
-            total = 2 + length + 2
-            if len(self._buf) < total:
+            body_end = i + 2 + length
+            if body_end + 2 > n:
                 break
-            body = bytes(self._buf[: 2 + length])
-            (received,) = _CRC.unpack_from(self._buf, 2 + length)
+            body = buf[i:body_end]
+            received = (buf[body_end] << 8) | buf[body_end + 1]  # CRC big-endian
             crc_ok = crc16(body) == received
             out.append(Packet(address, command, body[2:], True, crc_ok))
-            del self._buf[:total]
+            i = body_end + 2
+        self._tail = bytes(buf[i:]) if i < n else b""
         return out

@@ -13,9 +13,10 @@ from __future__ import annotations
 import dataclasses
 import logging
 import struct
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from companion.drivers.packet_serial import Cmd, reply_frame
+from companion.drivers.packet_serial import Cmd, crc16
 from companion.params.wiring import SpeedControlParams
 from sitl_bridge.roboclaw.framing import Packet
 
@@ -123,56 +124,19 @@ class EmulatedRoboClaw:
         self.last_valid_s = t_s
         self.timed_out = False
         if packet.is_write:
-            self._apply_write(command, payload)
+            writer = _WRITERS.get(command)
+            if writer is not None:
+                writer(self, payload)
             if fault.drop_acks:
                 return None
             return b"\x00" if fault.wrong_ack else b"\xff"
-        data = self._read_data(command)
-        if data is None:
+        reader = _READERS.get(command)
+        if reader is None:
             return None
-        reply = reply_frame(packet.address, command, data)
+        reply = _reply_frame(packet.address, command, reader(self))
         if fault.corrupt_replies:
             reply = reply[:-1] + bytes((reply[-1] ^ 0x5A,))
         return reply
-
-    def _apply_write(self, command: int, payload: bytes) -> None:
-        if command == Cmd.SET_SERIAL_TIMEOUT:
-            self.serial_timeout_ds = payload[0]
-        elif command == Cmd.RESET_ENCODERS:
-            for ch in (self.m1, self.m2):
-                ch.count_offset = ch.counts
-        elif command in (Cmd.DUTY_M1, Cmd.DUTY_M2):
-            (duty,) = struct.unpack(">h", payload)
-            self._set_duty(self.channel(1 if command == Cmd.DUTY_M1 else 2), duty)
-        elif command == Cmd.DUTY_M1M2:
-            d1, d2 = struct.unpack(">hh", payload)
-            self._set_duty(self.m1, d1)
-            self._set_duty(self.m2, d2)
-        elif command in (Cmd.SPEED_M1, Cmd.SPEED_M2):
-            (speed,) = struct.unpack(">i", payload)
-            self._set_speed(self.channel(1 if command == Cmd.SPEED_M1 else 2), speed, 0)
-        elif command == Cmd.SPEED_M1M2:
-            s1, s2 = struct.unpack(">ii", payload)
-            self._set_speed(self.m1, s1, 0)
-            self._set_speed(self.m2, s2, 0)
-        elif command == Cmd.SPEED_ACCEL_M1M2:
-            accel, s1, s2 = struct.unpack(">Iii", payload)
-            self._set_speed(self.m1, s1, accel)
-            self._set_speed(self.m2, s2, accel)
-
-    @staticmethod
-    def _set_duty(ch: ChannelState, duty: int) -> None:
-        ch.speed_mode = False
-        ch.duty = max(-1.0, min(1.0, duty / _DUTY_FULL))
-
-    @staticmethod
-    def _set_speed(ch: ChannelState, speed_qpps: int, accel_qpps2: int) -> None:
-        if not ch.speed_mode:
-            ch.ramp_qpps = float(ch.speed_cps)
-            ch.integral = 0.0
-        ch.speed_mode = True
-        ch.target_qpps = float(speed_qpps)
-        ch.accel_qpps2 = float(accel_qpps2)
 
     def status_bits(self) -> int:
         bits = self.fault.status_bits
@@ -186,32 +150,6 @@ class EmulatedRoboClaw:
         if self.battery_v < self.battery_low_v:
             bits |= STATUS_MAIN_VOLTAGE_LOW_WARNING
         return bits
-
-    def _read_data(self, command: int) -> bytes | None:
-        m1, m2 = self.m1, self.m2
-        if command == Cmd.READ_SERIAL_TIMEOUT:
-            return bytes((self.serial_timeout_ds,))
-        if command in (Cmd.READ_ENCODER_M1, Cmd.READ_ENCODER_M2):
-            ch = m1 if command == Cmd.READ_ENCODER_M1 else m2
-            return struct.pack(">IB", _u32(ch.counts - ch.count_offset), _encoder_status(ch))
-        if command in (Cmd.READ_SPEED_M1, Cmd.READ_SPEED_M2):
-            ch = m1 if command == Cmd.READ_SPEED_M1 else m2
-            return struct.pack(">iB", _s32(ch.speed_cps), 1 if ch.speed_cps < 0 else 0)
-        if command == Cmd.READ_VERSION:
-            return FIRMWARE_VERSION.encode("ascii") + b"\n\x00"
-        if command == Cmd.READ_MAIN_BATTERY:
-            return struct.pack(">H", max(0, min(0xFFFF, round(self.battery_v * 10.0))))
-        if command == Cmd.READ_CURRENTS:
-            return struct.pack(">hh", _s16(m1.current_a * 100.0), _s16(m2.current_a * 100.0))
-        if command == Cmd.READ_ENCODERS:
-            return struct.pack(
-                ">II", _u32(m1.counts - m1.count_offset), _u32(m2.counts - m2.count_offset)
-            )
-        if command == Cmd.READ_STATUS:
-            return struct.pack(">I", self.status_bits() & 0xFFFFFFFF)
-        if command == Cmd.READ_AVERAGE_SPEEDS:
-            return struct.pack(">ii", _s32(m1.speed_cps), _s32(m2.speed_cps))
-        return None
 
     # ---- time ---------------------------------------------------------------------------
 
@@ -245,6 +183,126 @@ class EmulatedRoboClaw:
         if abs(unclamped) < 1.0 or unclamped * error < 0.0:
             ch.integral += error * dt_s
         ch.duty = max(-1.0, min(1.0, feedforward + pid.kp * error + pid.ki * ch.integral))
+
+
+# ---- the wire layouts, built once --------------------------------------------------------
+
+_ENCODER = struct.Struct(">IB")
+_SPEED = struct.Struct(">iB")
+_U8 = struct.Struct(">B")
+_U16 = struct.Struct(">H")
+_U32 = struct.Struct(">I")
+_S16 = struct.Struct(">h")
+_S16X2 = struct.Struct(">hh")
+_S32 = struct.Struct(">i")
+_S32X2 = struct.Struct(">ii")
+_U32X2 = struct.Struct(">II")
+_ACCEL_S32X2 = struct.Struct(">Iii")
+_VERSION_DATA = FIRMWARE_VERSION.encode("ascii") + b"\n\x00"
+# CRC16 of each (address, command) a reply was asked with: every reply's CRC starts from it.
+_REPLY_CRC_SEED: dict[int, int] = {}
+
+
+def _reply_frame(address: int, command: int, data: bytes) -> bytes:
+    """`companion.drivers.packet_serial.reply_frame`, its address-and-command CRC computed once
+    per pair (the CRC runs on from it over the data)."""
+    key = (address << 8) | command
+    seed = _REPLY_CRC_SEED.get(key)
+    if seed is None:
+        seed = _REPLY_CRC_SEED[key] = crc16(bytes((address, command)))
+    return data + _U16.pack(crc16(data, seed))
+
+
+def _encoder(ch: ChannelState) -> bytes:
+    return _ENCODER.pack(_u32(ch.counts - ch.count_offset), _encoder_status(ch))
+
+
+def _speed(ch: ChannelState) -> bytes:
+    return _SPEED.pack(_s32(ch.speed_cps), 1 if ch.speed_cps < 0 else 0)
+
+
+def _battery(u: EmulatedRoboClaw) -> bytes:
+    return _U16.pack(max(0, min(0xFFFF, round(u.battery_v * 10.0))))
+
+
+def _currents(u: EmulatedRoboClaw) -> bytes:
+    return _S16X2.pack(_s16(u.m1.current_a * 100.0), _s16(u.m2.current_a * 100.0))
+
+
+def _encoders(u: EmulatedRoboClaw) -> bytes:
+    m1, m2 = u.m1, u.m2
+    return _U32X2.pack(_u32(m1.counts - m1.count_offset), _u32(m2.counts - m2.count_offset))
+
+
+# Command -> the data of its reply (RoboClaw Series user manual, one entry per read command).
+_READERS: dict[int, Callable[[EmulatedRoboClaw], bytes]] = {
+    Cmd.READ_SERIAL_TIMEOUT: lambda u: _U8.pack(u.serial_timeout_ds),
+    Cmd.READ_ENCODER_M1: lambda u: _encoder(u.m1),
+    Cmd.READ_ENCODER_M2: lambda u: _encoder(u.m2),
+    Cmd.READ_SPEED_M1: lambda u: _speed(u.m1),
+    Cmd.READ_SPEED_M2: lambda u: _speed(u.m2),
+    Cmd.READ_VERSION: lambda u: _VERSION_DATA,
+    Cmd.READ_MAIN_BATTERY: _battery,
+    Cmd.READ_CURRENTS: _currents,
+    Cmd.READ_ENCODERS: _encoders,
+    Cmd.READ_STATUS: lambda u: _U32.pack(u.status_bits() & 0xFFFFFFFF),
+    Cmd.READ_AVERAGE_SPEEDS: lambda u: _S32X2.pack(_s32(u.m1.speed_cps), _s32(u.m2.speed_cps)),
+}
+
+
+def _set_duty(ch: ChannelState, duty: int) -> None:
+    ch.speed_mode = False
+    ch.duty = max(-1.0, min(1.0, duty / _DUTY_FULL))
+
+
+def _set_speed(ch: ChannelState, speed_qpps: int, accel_qpps2: int) -> None:
+    if not ch.speed_mode:
+        ch.ramp_qpps = float(ch.speed_cps)
+        ch.integral = 0.0
+    ch.speed_mode = True
+    ch.target_qpps = float(speed_qpps)
+    ch.accel_qpps2 = float(accel_qpps2)
+
+
+def _reset_encoders(u: EmulatedRoboClaw) -> None:
+    for ch in (u.m1, u.m2):
+        ch.count_offset = ch.counts
+
+
+def _duty_m1m2(u: EmulatedRoboClaw, payload: bytes) -> None:
+    d1, d2 = _S16X2.unpack(payload)
+    _set_duty(u.m1, d1)
+    _set_duty(u.m2, d2)
+
+
+def _speed_m1m2(u: EmulatedRoboClaw, payload: bytes) -> None:
+    s1, s2 = _S32X2.unpack(payload)
+    _set_speed(u.m1, s1, 0)
+    _set_speed(u.m2, s2, 0)
+
+
+def _speed_accel_m1m2(u: EmulatedRoboClaw, payload: bytes) -> None:
+    accel, s1, s2 = _ACCEL_S32X2.unpack(payload)
+    _set_speed(u.m1, s1, accel)
+    _set_speed(u.m2, s2, accel)
+
+
+def _set_serial_timeout(u: EmulatedRoboClaw, payload: bytes) -> None:
+    u.serial_timeout_ds = payload[0]
+
+
+# Command -> what its payload does to the unit (the lengths are WRITE_PAYLOAD_BYTES').
+_WRITERS: dict[int, Callable[[EmulatedRoboClaw, bytes], None]] = {
+    Cmd.SET_SERIAL_TIMEOUT: _set_serial_timeout,
+    Cmd.RESET_ENCODERS: lambda u, _: _reset_encoders(u),
+    Cmd.DUTY_M1: lambda u, p: _set_duty(u.m1, _S16.unpack(p)[0]),
+    Cmd.DUTY_M2: lambda u, p: _set_duty(u.m2, _S16.unpack(p)[0]),
+    Cmd.DUTY_M1M2: _duty_m1m2,
+    Cmd.SPEED_M1: lambda u, p: _set_speed(u.m1, _S32.unpack(p)[0], 0),
+    Cmd.SPEED_M2: lambda u, p: _set_speed(u.m2, _S32.unpack(p)[0], 0),
+    Cmd.SPEED_M1M2: _speed_m1m2,
+    Cmd.SPEED_ACCEL_M1M2: _speed_accel_m1m2,
+}
 
 
 def _with_frames(fault: UnitFault, frames: int) -> UnitFault:
