@@ -218,6 +218,7 @@ def main(argv: list[str] | None = None) -> int:
             runtime_params.failsafe.autopilot_timeout_s,
             args.baud,
             run_dir / "link.tlog" if run_dir else None,
+            args.state_source,
         )
         if key is not None:
             link.enable_signing(key)

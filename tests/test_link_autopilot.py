@@ -14,7 +14,7 @@ from test_link_support import Peer, free_udp_port
 from companion.clock import ManualClock
 from companion.link.autopilot import AutopilotLink
 from companion.link.modes import Flavour, Mode
-from companion.link.streams import MAV_CMD_SET_MESSAGE_INTERVAL
+from companion.link.streams import MAV_CMD_SET_MESSAGE_INTERVAL, stream_plan
 from companion.params import defaults
 from companion.runtime.params import LinkParams
 
@@ -71,29 +71,102 @@ def test_flavour_mode_and_armed_state_from_heartbeat(pair: Pair) -> None:
     assert status.flavour is Flavour.PX4 and status.armed and status.mode.mode is Mode.AUTO
 
 
+def _intervals(link: AutopilotLink, autopilot: Peer, count: int, result: int = 0) -> dict[int, int]:
+    """The SET_MESSAGE_INTERVAL requests the link sends (message id -> interval µs), each
+    answered with `result`."""
+    got: dict[int, int] = {}
+    while len(got) < count:
+        cmd = autopilot.wait(
+            "COMMAND_LONG", lambda m: m.command == MAV_CMD_SET_MESSAGE_INTERVAL, pump=link.poll
+        )
+        assert cmd.target_system == 1 and cmd.target_component == 1
+        got[int(cmd.param1)] = int(cmd.param2)
+        autopilot.mav.command_ack_send(MAV_CMD_SET_MESSAGE_INTERVAL, result)
+    return got
+
+
 def test_streams_requested_with_set_message_interval(pair: Pair) -> None:
+    """The companion's EKF (the default state source): attitude and IMU every tick, the
+    autopilot's position at the status rate (the reference until HOME_POSITION), RAW_IMU and
+    LOCAL_POSITION_NED off."""
     link, autopilot, _ = pair
     _heartbeat(autopilot, 3, 4)
     _until(link, lambda: link.connected)
     wanted = {
-        33: 20000,
+        33: 500000,
         30: 20000,
         105: 20000,
+        27: -1,
+        32: -1,
         24: 200000,  # GPS_RAW_INT at the receiver's 5 Hz
         1: 500000,
         42: 500000,
         242: 1000000,
         87: 500000,
     }
-    got: dict[int, int] = {}
-    while len(got) < len(wanted):
-        cmd = autopilot.wait(
-            "COMMAND_LONG", lambda m: m.command == MAV_CMD_SET_MESSAGE_INTERVAL, pump=link.poll
+    assert _intervals(link, autopilot, len(wanted)) == wanted
+
+
+@pytest.mark.parametrize(
+    ("source", "tick_rate", "slow", "off"),
+    [
+        ("autopilot", {33, 30}, set(), {105, 27, 32}),
+        ("ekf", {30, 105}, {33}, {27, 32}),
+        ("truth", {108}, {33, 30}, {105, 27, 32}),
+    ],
+)
+def test_tick_rate_streams_follow_the_state_source(
+    source: str, tick_rate: set[int], slow: set[int], off: set[int]
+) -> None:
+    link_params = defaults(LinkParams)
+    plan = stream_plan(
+        link_params.position_rate_hz,
+        link_params.attitude_rate_hz,
+        link_params.status_rate_hz,
+        link_params.gps_rate_hz,
+        source,
+    )
+    rates = {r.message_id: r.rate_hz for r in plan.requests}
+    assert {m for m, hz in rates.items() if hz == 50.0} == tick_rate
+    assert {33, 30} - tick_rate == slow and all(rates[m] == 2.0 for m in slow)
+    assert {m for m, hz in rates.items() if hz == 0.0} == off
+    assert (108 in rates) is (source == "truth")  # SIM_STATE: nothing but SITL has it
+    with pytest.raises(ValueError, match="state source"):
+        stream_plan(50.0, 50.0, 2.0, 5.0, "gps")
+
+
+def test_a_refused_off_request_is_no_reason_to_fall_back(tmp_path: Path) -> None:
+    """An autopilot that refuses every interval (an old ArduPilot): the refusals of the
+    streams asked for bring REQUEST_DATA_STREAM, the refusal of an "off" alone does not."""
+    for refused_first, falls_back in ((27, False), (30, True)):
+        port = free_udp_port()
+        clock = ManualClock()
+        link = AutopilotLink(
+            f"udpin:127.0.0.1:{port}", defaults(LinkParams), clock, 1.5, state_source="ekf"
         )
-        assert cmd.target_system == 1 and cmd.target_component == 1
-        got[int(cmd.param1)] = int(cmd.param2)
-        autopilot.mav.command_ack_send(MAV_CMD_SET_MESSAGE_INTERVAL, 0)
-    assert got == wanted
+        autopilot = Peer(f"udpout:127.0.0.1:{port}", 1, 1)
+        try:
+            _heartbeat(autopilot, 3, 4)
+            _until(link, lambda link=link: link.connected)  # type: ignore[misc]
+            while True:
+                cmd = autopilot.wait(
+                    "COMMAND_LONG",
+                    lambda m: m.command == MAV_CMD_SET_MESSAGE_INTERVAL,
+                    pump=link.poll,
+                )
+                refused = int(cmd.param1) == refused_first
+                autopilot.mav.command_ack_send(MAV_CMD_SET_MESSAGE_INTERVAL, 3 if refused else 0)
+                if refused:
+                    break
+            _until(link, lambda: True, tries=20)
+            time.sleep(0.05)
+            autopilot.drain()
+            sent = {m.get_type() for m in autopilot.seen}
+            assert ("REQUEST_DATA_STREAM" in sent) is falls_back, refused_first
+            assert link.status().streams_fallback is falls_back
+        finally:
+            link.close()
+            autopilot.close()
 
 
 def test_refused_interval_falls_back_to_request_data_stream(pair: Pair) -> None:
@@ -109,7 +182,7 @@ def test_refused_interval_falls_back_to_request_data_stream(pair: Pair) -> None:
         req = autopilot.wait("REQUEST_DATA_STREAM", pump=link.poll)
         assert req.start_stop == 1
         streams.add((req.req_stream_id, req.req_message_rate))
-    assert streams == {(6, 50), (10, 50), (2, 2)}
+    assert streams == {(6, 2), (10, 50), (2, 2)}  # POSITION slow: the EKF navigates
     assert link.status().streams_fallback
 
 

@@ -123,6 +123,7 @@ class AutopilotLink:
         autopilot_timeout_s: float,
         baud: int = 921600,
         tlog_path: Path | None = None,
+        state_source: str = "ekf",
     ) -> None:
         self.url = url
         self.params = params
@@ -136,6 +137,7 @@ class AutopilotLink:
                 params.attitude_rate_hz,
                 params.status_rate_hz,
                 params.gps_rate_hz,
+                state_source,
             ),
             params.ack_timeout_s,
             params.max_attempts,

@@ -6,6 +6,15 @@ to REQUEST_DATA_STREAM, ArduPilot's stream groups (the same groups the SRx_ para
 PX4 never needs the fallback. A request that is neither accepted nor refused within the ACK
 timeout is re-sent a bounded number of times.
 
+What is asked for follows the state source (`stream_plan`): each tick-rate stream goes to
+the one consumer that reads it every tick, the rest come at the status rate, and what the
+autopilot streams by default but nothing here reads (RAW_IMU, LOCAL_POSITION_NED, and
+HIGHRES_IMU without the companion's EKF) is turned off on this link (interval -1, as
+ArduPilot's and PX4's SET_MESSAGE_INTERVAL take it: per link, so a ground station on its own
+link keeps its rates).
+A refused "off" is only logged: it costs bandwidth, not function, so it is no reason for the
+REQUEST_DATA_STREAM fallback.
+
 `StreamRequester` is a small state machine driven by the link: it says what to send and reads
 COMMAND_ACKs; it owns no socket and reads no clock.
 """
@@ -17,7 +26,14 @@ from dataclasses import dataclass
 
 from companion.link.modes import Flavour
 
-__all__ = ["DataStream", "StreamPlan", "StreamRequest", "StreamRequester"]
+__all__ = [
+    "STATE_SOURCES",
+    "DataStream",
+    "StreamPlan",
+    "StreamRequest",
+    "StreamRequester",
+    "stream_plan",
+]
 
 log = logging.getLogger(__name__)
 
@@ -50,6 +66,10 @@ MSG_MISSION_CURRENT = 42
 MSG_HOME_POSITION = 242
 MSG_POSITION_TARGET_GLOBAL_INT = 87  # the GUIDED / reposition target
 MSG_HIGHRES_IMU = 105  # the companion's own EKF predicts on it
+MSG_RAW_IMU = 27  # ArduPilot's RAW_SENSORS group: read by nothing here
+MSG_LOCAL_POSITION_NED = 32  # ArduPilot's POSITION group beside GLOBAL_POSITION_INT: unread
+MSG_SIM_STATE = 108  # SITL's true state: the `truth` state source
+STATE_SOURCES = ("autopilot", "ekf", "truth")
 
 # ArduPilot's stream groups holding those messages (GCS_Common.cpp, ap_message lists):
 # EXTENDED_STATUS 2 (SYS_STATUS, GPS_RAW_INT, MISSION_CURRENT), POSITION 6
@@ -66,25 +86,48 @@ class StreamPlan:
 
 
 def stream_plan(
-    position_rate_hz: float, attitude_rate_hz: float, status_rate_hz: float, gps_rate_hz: float
+    position_rate_hz: float,
+    attitude_rate_hz: float,
+    status_rate_hz: float,
+    gps_rate_hz: float,
+    state_source: str = "ekf",
 ) -> StreamPlan:
-    """The messages and rates the runtime needs (GPS at its receiver's rate: every fix counts)."""
-    requests = (
-        StreamRequest(MSG_GLOBAL_POSITION_INT, "GLOBAL_POSITION_INT", position_rate_hz),
-        StreamRequest(MSG_ATTITUDE, "ATTITUDE", attitude_rate_hz),
-        StreamRequest(MSG_HIGHRES_IMU, "HIGHRES_IMU", attitude_rate_hz),
+    """The messages and rates the runtime needs with `state_source` (GPS at its receiver's
+    rate: every fix counts).
+
+    Every tick: the `autopilot` source reads GLOBAL_POSITION_INT and ATTITUDE
+    (`runtime.nav`), `ekf` ATTITUDE and HIGHRES_IMU (`runtime.ekf_source`), `truth` SIM_STATE.
+    GLOBAL_POSITION_INT otherwise only stands in for HOME_POSITION as the reference until
+    that arrives, and ATTITUDE under `truth` is read by nothing: both at the status rate."""
+    if state_source not in STATE_SOURCES:
+        raise ValueError(f"state source {state_source!r} not one of {STATE_SOURCES}")
+    slow_hz = status_rate_hz
+    position_hz = position_rate_hz if state_source == "autopilot" else slow_hz
+    attitude_hz = slow_hz if state_source == "truth" else attitude_rate_hz
+    imu_hz = attitude_rate_hz if state_source == "ekf" else 0.0
+    requests = [
+        StreamRequest(MSG_GLOBAL_POSITION_INT, "GLOBAL_POSITION_INT", position_hz),
+        StreamRequest(MSG_ATTITUDE, "ATTITUDE", attitude_hz),
+        StreamRequest(MSG_HIGHRES_IMU, "HIGHRES_IMU", imu_hz),
+        StreamRequest(MSG_RAW_IMU, "RAW_IMU", 0.0),
+        StreamRequest(MSG_LOCAL_POSITION_NED, "LOCAL_POSITION_NED", 0.0),
+    ]
+    if state_source == "truth":
+        requests.append(StreamRequest(MSG_SIM_STATE, "SIM_STATE", attitude_rate_hz))
+    requests += [
         StreamRequest(MSG_GPS_RAW_INT, "GPS_RAW_INT", gps_rate_hz),
         StreamRequest(MSG_SYS_STATUS, "SYS_STATUS", status_rate_hz),
         StreamRequest(MSG_MISSION_CURRENT, "MISSION_CURRENT", status_rate_hz),
         StreamRequest(MSG_HOME_POSITION, "HOME_POSITION", min(status_rate_hz, 1.0)),
         StreamRequest(MSG_POSITION_TARGET_GLOBAL_INT, "POSITION_TARGET_GLOBAL_INT", status_rate_hz),
-    )
+    ]
+    # ArduPilot's groups are coarser: EXTRA1 holds ATTITUDE and, in SITL, SIM_STATE.
     fallback = (
-        DataStream(MAV_DATA_STREAM_POSITION, max(1, round(position_rate_hz))),
+        DataStream(MAV_DATA_STREAM_POSITION, max(1, round(position_hz))),
         DataStream(MAV_DATA_STREAM_EXTRA1, max(1, round(attitude_rate_hz))),
         DataStream(MAV_DATA_STREAM_EXTENDED_STATUS, max(1, round(status_rate_hz))),
     )
-    return StreamPlan(requests, fallback)
+    return StreamPlan(tuple(requests), fallback)
 
 
 def interval_us(rate_hz: float) -> int:
@@ -158,6 +201,8 @@ class StreamRequester:
             self.accepted.add(msg_id)
             return []
         log.info("autopilot refused SET_MESSAGE_INTERVAL for %s (%d)", pending.request.name, result)
+        if pending.request.rate_hz <= 0.0:
+            return []  # a message it does not send, or will not stop: nothing to fall back for
         if flavour is Flavour.PX4 or self.fallback_used:
             return []
         self.fallback_used = True

@@ -25,6 +25,7 @@ from companion.gcs.registry import ParamRegistry
 from companion.gcs.status import Announcer, SignalSender
 from companion.link.autopilot import COMPANION_COMPONENT, AutopilotLink
 from companion.link.modes import Mode
+from companion.link.streams import STATE_SOURCES
 from companion.mission.goal import Goal, GoalKind
 from companion.mission.semantics import MissionInputs
 from companion.params.wiring import Actuator, ActuatorKind
@@ -49,7 +50,6 @@ __all__ = ["STATE_SOURCES", "Runtime", "RuntimeConfig"]
 
 log = logging.getLogger(__name__)
 
-STATE_SOURCES = ("autopilot", "ekf", "truth")
 MAV_SEVERITY_CRITICAL = 2
 MAV_SEVERITY_WARNING = 4
 MAV_SEVERITY_INFO = 6
