@@ -28,7 +28,7 @@ torque and keeps folding. So:
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -37,11 +37,11 @@ from companion.frames import Euler
 from companion.geometry import Wheel
 from companion.params.vehicle import VehicleParams
 from companion.suspension.kinematics import (
+    LegJacobians,
     LegState,
     gravity_torques_nm,
     pose_geometry,
     specific_force_at_rest_frd_mps2,
-    wheel_centre_rate_frd_mps,
 )
 from companion.suspension.loads import (
     LoadEstimate,
@@ -184,25 +184,36 @@ def step(
     # The estimate's closure is `geometric_loads` whenever it balanced gravity alone.
     if measured_s:
         static = geometric_loads(vehicle, legs, inputs.attitude, geo)
-        static_n = np.array([static.normal_load_n[w] for w in _WHEELS])
+        static_n = [static.normal_load_n[w] for w in _WHEELS]
     else:
-        static_n = closure_n
-    base = static_n if params.height.weight_feedforward else np.zeros(4)
-    feedforward = np.zeros(4)
-    ff_drive = params.mixing.traction_feedforward
+        static_n = closure_n.tolist()
+    base = static_n if params.height.weight_feedforward else [0.0] * 4
+    # Python floats for the per-wheel 3-vector algebra: numpy's per-call cost would dwarf
+    # it. A point p on the leg moves with α as x_sign·(p_z − h_z, 0, −(p_x − h_x))
+    # (LegJacobians.d_dalpha), so n's y component never enters; nor does the tangent's,
+    # which is zero (t = n × ŷ).
+    n0, n2 = float(n[0]), float(n[2])
+    t0, t2 = float(t[0]), float(t[2])
+    neg_s = -s
+    feedforward = [0.0] * 4
+    ff_drive = params.mixing.traction_feedforward and inputs.wheel_torque_nm is not None
     for i, w in enumerate(_WHEELS):
-        j_alpha = jacs[w].d_dalpha(contacts[w])
-        hip_g, _ = gravity_torques_nm(vehicle, jacs[w], -s)
+        jac = jacs[w]
+        xs = jac.x_sign
+        hx, hz = float(jac.hip_m[0]), float(jac.hip_m[2])
+        px, pz = float(contacts[w][0]), float(contacts[w][2])
+        ja0, ja2 = xs * (pz - hz), -xs * (px - hx)  # J_α at the contact
+        hip_g, _ = gravity_torques_nm(vehicle, jac, neg_s)
         drive_n = 0.0
         if ff_drive and inputs.wheel_torque_nm is not None:
             # What the contact can push back with (companion.suspension.loads): beyond it the
             # wheel spins up and the leg feels no more than μ N. N from the geometry alone:
             # from the estimate, whose hip rows see this feed-forward, the two would feed
             # each other on the wheels traction control loads most.
-            grip_n = params.loads.friction_coefficient * max(0.0, float(static_n[i]))
+            grip_n = params.loads.friction_coefficient * max(0.0, static_n[i])
             drive_n = inputs.wheel_torque_nm[w] / vehicle.wheel.radius_m
             drive_n = max(-grip_n, min(grip_n, drive_n))
-        feedforward[i] = -float(j_alpha @ n) * base[i] - float(j_alpha @ t) * drive_n - hip_g
+        feedforward[i] = -(ja0 * n0 + ja2 * n2) * base[i] - (ja0 * t0 + ja2 * t2) * drive_n - hip_g
         if ff_drive and inputs.wheel_torque_nm is not None:
             # The compaction resistance through the axle (companion.suspension.loads).
             g = travel_sign(
@@ -210,18 +221,18 @@ def step(
                 vehicle.wheel.radius_m,
                 None if inputs.wheel_spin_radps is None else inputs.wheel_spin_radps[w],
                 inputs.wheel_torque_nm[w],
-                float(static_n[i]),
+                static_n[i],
             )
-            resist_n = -params.loads.rolling_resistance * float(static_n[i]) * g
-            feedforward[i] -= float(jacs[w].d_dalpha(jacs[w].centre_m) @ t) * resist_n
+            resist_n = -params.loads.rolling_resistance * static_n[i] * g
+            cx, cz = float(jac.centre_m[0]), float(jac.centre_m[2])
+            feedforward[i] -= (xs * (cz - hz) * t0 - xs * (cx - hx) * t2) * resist_n
 
     sp = inputs.setpoint
     pitch_sp = params.pitch.target_rad if sp.pitch_rad is None else sp.pitch_rad
     roll_sp = params.roll.target_rad if sp.roll_rad is None else sp.roll_rad
     height_sp = params.height.target_m if sp.ride_height_m is None else sp.ride_height_m
     roll_rate, pitch_rate = _euler_rates(inputs.attitude, inputs.omega_frd_radps)
-    centre_rate = np.mean([wheel_centre_rate_frd_mps(jacs[w], legs[w]) for w in _WHEELS], axis=0)
-    height_rate = float(-n @ centre_rate)
+    height_rate = -(n0 * _mean_centre_rate(jacs, legs, 0) + n2 * _mean_centre_rate(jacs, legs, 2))
     e_pitch = pitch_sp - inputs.attitude.pitch_rad
     e_roll = roll_sp - inputs.attitude.roll_rad
     e_height = height_sp - plane.ride_height_m
@@ -231,7 +242,7 @@ def step(
     if params.mode == "hold":
         new_pitch, new_roll, new_height = state.pitch, state.roll, state.height
         u_pitch = u_roll = u_height = 0.0
-        targets = np.full(4, joint.alpha_rad)
+        targets = [joint.alpha_rad] * 4
         scales: dict[str, float] = {}
     else:
         h = params.height
@@ -261,20 +272,21 @@ def step(
             vehicle.leg.alpha_min_rad + margin,
             vehicle.leg.alpha_max_rad - margin,
         )
-        targets = result.torques_nm
+        targets = result.torques_nm.tolist()
         scales = {name: result.scales[k + 1] for k, name in enumerate(order)}
 
-    torques = feedforward + np.array(
-        [
-            joint.kp_nm_per_rad * (targets[i] - legs[w].alpha_rad)
-            - joint.kd_nms_per_rad * legs[w].alpha_rate_radps
-            for i, w in enumerate(_WHEELS)
-        ]
-    )
-    saturated = np.abs(torques) >= limit
-    torques = np.clip(torques, -limit, limit)
+    torques = []
+    saturated = []
+    for i, w in enumerate(_WHEELS):
+        leg = legs[w]
+        tq = feedforward[i] + (
+            joint.kp_nm_per_rad * (targets[i] - leg.alpha_rad)
+            - joint.kd_nms_per_rad * leg.alpha_rate_radps
+        )
+        saturated.append(abs(tq) >= limit)
+        torques.append(max(-limit, min(limit, tq)))
     # A saturated leg cannot follow: hold every loop's integrator, as for a joint-range limit.
-    any_sat = bool(saturated.any())
+    any_sat = any(saturated)
     new_state = SuspensionState(
         pitch=new_pitch,
         roll=new_roll,
@@ -299,10 +311,29 @@ def step(
         alpha_target_rad=_by_wheel(targets),
         feedforward_nm=_by_wheel(feedforward),
         commanded_load_n=_by_wheel(base),
-        saturated={w: bool(saturated[i]) for i, w in enumerate(_WHEELS)},
+        saturated=dict(zip(_WHEELS, saturated, strict=True)),
     )
     return new_state, SuspensionOutputs(_by_wheel(torques), loads, status)
 
 
-def _by_wheel(values: np.ndarray) -> dict[Wheel, float]:
+def _by_wheel(values: Sequence[float]) -> dict[Wheel, float]:
     return {w: float(values[i]) for i, w in enumerate(_WHEELS)}
+
+
+def _mean_centre_rate(
+    jacs: Mapping[Wheel, LegJacobians], legs: Mapping[Wheel, LegState], axis: int
+) -> float:
+    """One component (0: x, 2: z) of the wheel centres' mean velocity in the body, from the
+    joint rates: ċ = J_α(c) α̇ + J_β(c) β̇, J_β about the knee with the opposite sign
+    (`wheel_centre_rate_frd_mps`, in floats). The y component is zero: the legs turn about ŷ."""
+    total = 0.0
+    for w in _WHEELS:
+        jac, leg = jacs[w], legs[w]
+        xs = jac.x_sign
+        if axis == 0:
+            c, h, k = float(jac.centre_m[2]), float(jac.hip_m[2]), float(jac.knee_m[2])
+            total += xs * (c - h) * leg.alpha_rate_radps - xs * (c - k) * leg.beta_rate_radps
+        else:
+            c, h, k = float(jac.centre_m[0]), float(jac.hip_m[0]), float(jac.knee_m[0])
+            total += -xs * (c - h) * leg.alpha_rate_radps + xs * (c - k) * leg.beta_rate_radps
+    return total / 4.0

@@ -122,26 +122,40 @@ class GroundPlane:
 
 
 def ground_plane(vehicle: VehicleParams, jacobians: Mapping[Wheel, LegJacobians]) -> GroundPlane:
-    centres = np.array([jacobians[w].centre_m for w in _WHEELS])
     # Least-squares plane z = a0 + a1 x + a2 y through the four centres; with three unknowns
     # and four points it also averages out a single wheel on a stone. The fit passes through
-    # the centroid, so (a1, a2) solve the 2×2 normal equations of the centred points.
-    centroid = centres.mean(axis=0)
-    d = centres - centroid
-    dx, dy, dz = d[:, 0], d[:, 1], d[:, 2]
-    sxx, sxy, syy = float(dx @ dx), float(dx @ dy), float(dy @ dy)
-    sxz, syz = float(dx @ dz), float(dy @ dz)
+    # the centroid, so (a1, a2) solve the 2×2 normal equations of the centred points. Python
+    # floats: four points, where numpy's per-call cost would dwarf the arithmetic.
+    centres = [jacobians[w].centre_m.tolist() for w in _WHEELS]
+    cx = sum(c[0] for c in centres) / 4.0
+    cy = sum(c[1] for c in centres) / 4.0
+    cz = sum(c[2] for c in centres) / 4.0
+    dx = [c[0] - cx for c in centres]
+    dy = [c[1] - cy for c in centres]
+    dz = [c[2] - cz for c in centres]
+    sxx, sxy, syy = _dot4(dx, dx), _dot4(dx, dy), _dot4(dy, dy)
+    sxz, syz = _dot4(dx, dz), _dot4(dy, dz)
     det = sxx * syy - sxy * sxy
     if det > _PLANE_CONDITION * sxx * syy:
         a1 = (sxz * syy - syz * sxy) / det
         a2 = (syz * sxx - sxz * sxy) / det
     else:  # centres (nearly) on one line: no leg pose gives it, the minimum-norm fit does
-        design = np.column_stack([np.ones(4), centres[:, 0], centres[:, 1]])
-        _, a1, a2 = np.linalg.lstsq(design, centres[:, 2], rcond=None)[0]
-    normal = np.array([a1, a2, -1.0]) / math.sqrt(a1 * a1 + a2 * a2 + 1.0)
+        points = np.array(centres)
+        design = np.column_stack([np.ones(4), points[:, 0], points[:, 1]])
+        _, a1, a2 = np.linalg.lstsq(design, points[:, 2], rcond=None)[0].tolist()
+    norm = math.sqrt(a1 * a1 + a2 * a2 + 1.0)
+    n0, n1, n2 = a1 / norm, a2 / norm, -1.0 / norm
     # The fit passes through the centroid: the origin sits −n·c̄ above the centres' plane.
-    height = float(-normal @ centroid) + vehicle.wheel.radius_m
-    return GroundPlane(normal_frd=normal, ride_height_m=height, centroid_frd_m=centroid)
+    height = -(n0 * cx + n1 * cy + n2 * cz) + vehicle.wheel.radius_m
+    return GroundPlane(
+        normal_frd=np.array([n0, n1, n2]),
+        ride_height_m=height,
+        centroid_frd_m=np.array([cx, cy, cz]),
+    )
+
+
+def _dot4(a: list[float], b: list[float]) -> float:
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3]
 
 
 def ground_tangent_frd(normal_frd: np.ndarray) -> np.ndarray:
@@ -149,30 +163,38 @@ def ground_tangent_frd(normal_frd: np.ndarray) -> np.ndarray:
 
     Written out, n × (0, 1, 0) = (−n_z, 0, n_x): the same products numpy's cross forms, with
     its exact multiplications by 0 and 1 left out."""
-    t = np.array([-normal_frd[2], 0.0, normal_frd[0]])
-    return t / np.linalg.norm(t)
+    n_x, n_z = float(normal_frd[0]), float(normal_frd[2])
+    length = math.sqrt(n_z * n_z + n_x * n_x)
+    return np.array([-n_z / length, 0.0, n_x / length])
 
 
 def contact_point_frd_m(
     vehicle: VehicleParams, jac: LegJacobians, normal_frd: np.ndarray
 ) -> np.ndarray:
     """The rim point facing the ground: the wheel is a disc in the body x-z plane."""
-    in_plane = np.array([normal_frd[0], 0.0, normal_frd[2]])
-    in_plane /= np.linalg.norm(in_plane)
-    return jac.centre_m - vehicle.wheel.radius_m * in_plane
+    n_x, n_z = float(normal_frd[0]), float(normal_frd[2])
+    length = math.sqrt(n_x * n_x + n_z * n_z)
+    r = vehicle.wheel.radius_m
+    c_x, c_y, c_z = jac.centre_m.tolist()
+    return np.array([c_x - r * (n_x / length), c_y, c_z - r * (n_z / length)])
 
 
 def total_com_frd_m(vehicle: VehicleParams, jacobians: Mapping[Wheel, LegJacobians]) -> np.ndarray:
     """Centre of mass of chassis, links and wheels (links as uniform rods)."""
     ch = vehicle.chassis
     leg = vehicle.leg
-    moment = ch.mass_kg * np.array([ch.com_x_m, 0.0, ch.com_z_m])
+    half_upper, half_lower = leg.upper_mass_kg * 0.5, leg.lower_mass_kg * 0.5
+    m_w = vehicle.wheel.mass_kg
+    moment = [ch.mass_kg * ch.com_x_m, 0.0, ch.mass_kg * ch.com_z_m]
     for w in _WHEELS:
         j = jacobians[w]
-        moment = moment + leg.upper_mass_kg * 0.5 * (j.hip_m + j.knee_m)
-        moment = moment + leg.lower_mass_kg * 0.5 * (j.knee_m + j.centre_m)
-        moment = moment + vehicle.wheel.mass_kg * j.centre_m
-    return moment / vehicle.total_mass_kg
+        hip, knee, centre = j.hip_m.tolist(), j.knee_m.tolist(), j.centre_m.tolist()
+        for a in range(3):
+            moment[a] += half_upper * (hip[a] + knee[a])
+            moment[a] += half_lower * (knee[a] + centre[a])
+            moment[a] += m_w * centre[a]
+    total = vehicle.total_mass_kg
+    return np.array([moment[0] / total, moment[1] / total, moment[2] / total])
 
 
 def gravity_torques_nm(
