@@ -25,9 +25,9 @@ from companion.params.wiring import (
     encoder_counts,
 )
 from sitl_bridge.battery import Battery
+from sitl_bridge.motor import motor_output
 from sitl_bridge.plant import Plant
-from sitl_bridge.plants.drivetrain import motor_outputs
-from sitl_bridge.power import PowerLedger, pack_current_a, record
+from sitl_bridge.power import EnergyMeter, PowerLedger, pack_current_a
 from sitl_bridge.roboclaw import RoboClawBus
 
 __all__ = ["Actuation"]
@@ -47,11 +47,9 @@ class Actuation:
         self._keys = {a: a.key for a in (*self._wheel.values(), *self._leg.values())}
         self._wheel_cpr = counts_per_rad(vehicle, ActuatorKind.WHEEL)
         self._leg_cpr = counts_per_rad(vehicle, ActuatorKind.LEG)
-        self._power = PowerLedger()  # energy per motor, for battery sizing (thesis §10)
-        # The steps' powers not yet in the ledger: nothing in a tick reads the ledger, so the
-        # bridge folds them in (`settle`) once the companion has its tick's telemetry.
-        self._unrecorded: list[tuple[dict[str, float], float]] = []
-        self.currents: dict[Actuator, float] = dict.fromkeys(self._keys, 0.0)
+        self._energy = EnergyMeter()  # energy per motor, for battery sizing (thesis §10)
+        self._corners = tuple((w, self._wheel[w].key, self._leg[w].key) for w in _WHEELS)
+        self._currents: dict[str, float] = dict.fromkeys(self._keys.values(), 0.0)
 
     def leg_duties(self, bus: RoboClawBus) -> dict[Wheel, float]:
         return {w: bus.duty(self._leg[w]) for w in _WHEELS}
@@ -67,38 +65,36 @@ class Actuation:
         """One physics step of `dt_s` at these duties."""
         truth = plant.truth()
         volts = battery.voltage_v
-        spin = {w: truth.wheels[w].spin_rate_radps for w in _WHEELS}
-        hip = {w: truth.legs[w].alpha_rate_radps for w in _WHEELS}
-        wheels = motor_outputs(self._vehicle.wheel_motor, wheel_duty, spin, volts)
-        legs = motor_outputs(self._vehicle.leg_motor, leg_duty, hip, volts)
-        power_w: dict[str, float] = {}
-        for w in _WHEELS:
-            wheel, leg = self._wheel[w], self._leg[w]
-            power_w[self._keys[wheel]] = wheels[w].electrical_power_w
-            power_w[self._keys[leg]] = legs[w].electrical_power_w
-            self.currents[wheel] = wheels[w].current_a
-            self.currents[leg] = legs[w].current_a
+        wheel_motor, leg_motor = self._vehicle.wheel_motor, self._vehicle.leg_motor
+        power_w: dict[str, float] = {}  # wheel_1, leg_1, wheel_2, ...: the order summed
+        wheel_torque: dict[Wheel, float] = {}
+        leg_torque: dict[Wheel, float] = {}
+        currents = self._currents
+        for w, wheel_key, leg_key in self._corners:
+            # As `plants.drivetrain.motor_outputs`: duty clamped to ±1, times the pack voltage.
+            duty = max(-1.0, min(1.0, wheel_duty.get(w, 0.0)))
+            wheel = motor_output(wheel_motor, duty * volts, truth.wheels[w].spin_rate_radps)
+            duty = max(-1.0, min(1.0, leg_duty.get(w, 0.0)))
+            leg = motor_output(leg_motor, duty * volts, truth.legs[w].alpha_rate_radps)
+            power_w[wheel_key] = wheel.electrical_power_w
+            power_w[leg_key] = leg.electrical_power_w
+            currents[wheel_key] = wheel.current_a
+            currents[leg_key] = leg.current_a
+            wheel_torque[w] = wheel.torque_nm
+            leg_torque[w] = leg.torque_nm
         battery.draw(pack_current_a(power_w, self._idle_w, volts), dt_s)
-        self._unrecorded.append((power_w, dt_s))
-        plant.step(
-            dt_s,
-            {w: o.torque_nm for w, o in wheels.items()},
-            {w: o.torque_nm for w, o in legs.items()},
-        )
+        self._energy.add(power_w, self._idle_w, dt_s)
+        plant.step(dt_s, wheel_torque, leg_torque)
+
+    @property
+    def currents(self) -> dict[Actuator, float]:
+        """Each motor's armature current over the last step."""
+        return {a: self._currents[key] for a, key in self._keys.items()}
 
     @property
     def power(self) -> PowerLedger:
         """Energy per motor up to the last step."""
-        self.settle()
-        return self._power
-
-    def settle(self) -> None:
-        """Fold the steps' powers into the ledger, in order (the same sums as step by step)."""
-        ledger, idle_w = self._power, self._idle_w
-        for power_w, dt_s in self._unrecorded:
-            ledger = record(ledger, power_w, idle_w, dt_s)
-        self._power = ledger
-        self._unrecorded.clear()
+        return self._energy.ledger()
 
     def feed_back(self, plant: Plant, bus: RoboClawBus, battery_v: float) -> None:
         """Encoders, speeds, currents, knee angles and pack voltage to the controllers."""
@@ -110,14 +106,14 @@ class Actuation:
                 wheel,
                 round(wt.spin_angle_rad * self._wheel_cpr),
                 round(wt.spin_rate_radps * self._wheel_cpr),
-                self.currents[wheel],
+                self._currents[self._keys[wheel]],
             )
             bus.set_feedback(
                 leg,
                 # The hips read 0 at their homing stop (wiring alpha_at_zero_deg), as on the rover.
                 encoder_counts(self._wiring.actuators[leg], lt.alpha_rad, self._leg_cpr),
                 round(lt.alpha_rate_radps * self._leg_cpr),
-                self.currents[leg],
+                self._currents[self._keys[leg]],
             )
         bus.set_knee_angles({w: t.legs[w].beta_rad for w in _WHEELS})
         bus.set_battery_v(battery_v)

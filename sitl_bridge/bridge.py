@@ -13,23 +13,20 @@ wall clock, `fast` free-runs. The wire format is specified in sitl_bridge/README
 
 from __future__ import annotations
 
-import enum
 import logging
 import select
 from collections.abc import Mapping
-from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 from pymavlink.dialects.v20 import common as mav
 
 from companion.clock import ManualClock, MonotonicClock, steps_per_tick
-from companion.frames import GeoPoint
 from companion.geometry import Wheel
 from companion.params import load_named, load_vehicle
 from companion.params.wiring import Actuator, load_wiring
 from sitl_bridge.actuation import Actuation
 from sitl_bridge.battery import Battery
+from sitl_bridge.bridge_config import DEFAULT_HOME, BridgeConfig, BridgeError, ClockMode
 from sitl_bridge.drone.sim import DroneSim
 from sitl_bridge.mavlink import lockstep as ls
 from sitl_bridge.mavlink import telemetry
@@ -44,49 +41,12 @@ from sitl_bridge.power import PowerLedger
 from sitl_bridge.roboclaw import RoboClawBus
 from sitl_bridge.sensors import GpsModel, ImuModel, SensorParams
 
-__all__ = ["Bridge", "BridgeConfig", "BridgeError", "ClockMode"]
+__all__ = ["DEFAULT_HOME", "Bridge", "BridgeConfig", "BridgeError", "ClockMode"]
 
 log = logging.getLogger(__name__)
 
 
 POLL_S = 0.01  # longest wall-time block on input while waiting, so a stop request is seen
-
-# The European Rover Challenge site near Kielce (Poland); any point on Earth works.
-DEFAULT_HOME = GeoPoint(50.8660, 20.6280, 260.0)
-
-
-class BridgeError(RuntimeError):
-    """A configuration the bridge cannot run."""
-
-
-class ClockMode(enum.Enum):
-    LOCKSTEP = "lockstep"
-    REALTIME = "realtime"
-    FAST = "fast"
-
-
-@dataclass(frozen=True)
-class BridgeConfig:
-    flavour: Flavour = Flavour.ARDUPILOT
-    physics: str = "planar"
-    gcs_url: str = "udpout:127.0.0.1:14550"
-    companion_url: str = "udpout:127.0.0.1:14540"
-    clock: ClockMode = ClockMode.LOCKSTEP
-    seed: int | None = None  # None: params/sim/sim.yaml physics.seed
-    home: GeoPoint = DEFAULT_HOME
-    start_yaw_rad: float | None = None  # None: params/sim/sim.yaml spawn.yaw
-    ports_file: Path | None = None
-    mission_capacity: int | None = None
-    control_rate_hz: float | None = None  # None: params/sim/bridge.yaml
-    lockstep_timeout_s: float | None = None
-    lockstep_retry_s: float | None = None  # None: bridge.yaml clock.lockstep_retry_s
-    duration_s: float | None = None  # stop after this much simulated time
-    params_dir: Path | None = None
-    drone: str = "none"  # a simulated multicopter beside the rover: ardupilot | px4 | none
-    drone_url: str = "udpout:127.0.0.1:14560"
-    # Before the first LS_DONE: "hold" stays at t_1 (README, lockstep), "run" paces real time.
-    lockstep_start: str = "hold"
-    terrain_file: Path | None = None  # the heightfield of sim.yaml terrain.kind "file"
 
 
 class Bridge:
@@ -149,6 +109,8 @@ class Bridge:
         self._wall_origin_s = 0.0
         self._last_heartbeat_wall_s = -1e9
         self._stop = False
+        self._select_key: tuple[int | None, ...] = ()
+        self._select_fds: list[int] = []
         truth = self.plant.truth()
         self.imu = self.imu_model.sample(truth)
         self.gps = self.gps_model.sample(truth)
@@ -201,23 +163,23 @@ class Bridge:
 
     def serve(self, timeout_s: float) -> None:
         """Wait up to timeout_s for input, then handle everything waiting."""
-        link_fds = [self.gcs.fileno(), self.companion.fileno()]
-        fds = [fd for fd in link_fds if fd is not None]
-        fds += self.bus.fds()
+        gcs_fd, companion_fd = self.gcs.fileno(), self.companion.fileno()
         drone_fd = self.drone.fileno() if self.drone is not None else None
-        fds += [drone_fd] if drone_fd is not None else []
+        key = (gcs_fd, companion_fd, drone_fd)
+        if key != self._select_key:  # a TCP link (re)connected: its socket is new
+            self._select_key = key
+            self._select_fds = [fd for fd in key if fd is not None] + self.bus.fds()
         # Only what select found readable is read: each needless read of an idle pty or
         # socket is a system call, and serve runs several times a tick.
-        readable, _, _ = select.select(fds, [], [], max(timeout_s, 0.0))
-        ready = set(readable)
-        if any(fd is None or fd in ready for fd in link_fds):
+        readable, _, _ = select.select(self._select_fds, (), (), max(timeout_s, 0.0))
+        if gcs_fd is None or companion_fd is None or gcs_fd in readable or companion_fd in readable:
             with self.gcs.batch(), self.companion.batch():  # the pass's answers: one datagram
-                self._receive_mavlink(ready)
+                self._receive_mavlink(readable)
         else:
-            self._receive_mavlink(ready)  # nothing to read: the signing clocks, the drone
-        self.bus.serve(self.t_s, ready)
+            self._receive_mavlink(readable)  # nothing to read: the signing clocks, the drone
+        self.bus.serve(self.t_s, readable)
 
-    def _receive_mavlink(self, readable: set[int] | None = None) -> None:
+    def _receive_mavlink(self, readable: list[int] | None = None) -> None:
         """Handle every message waiting; with `readable` (what a select just found), read only
         those sockets. A link's receive drains its parser, so an unreadable socket holds no
         whole message (a partial TCP frame completes only with new bytes, which wake it)."""
@@ -297,7 +259,7 @@ class Bridge:
         health = SensorHealth(int(self.gps.fix_type), self.battery.state.soc)
         # Everything the tick sends on a link leaves in order as one datagram (links.py),
         # LS_TICK last. The companion's datagram leaves first: what its tick k does not read
-        # (the GCS telemetry, the energy ledger) is done after it, while the companion computes.
+        # (the GCS telemetry) is built and sent after it, while the companion computes.
         with self.gcs.batch():
             with self.companion.batch():
                 # Read what arrived during the physics first, so a slow step is never mistaken
@@ -315,7 +277,6 @@ class Bridge:
             if self.config.clock is ClockMode.LOCKSTEP:
                 self.lockstep.sent(self.k, self.wall.now_s())
             self._send_telemetry(self.gcs, built)  # sent before anything of step k + 1
-        self.actuation.settle()
 
     def _wheel_duty(self) -> dict[Wheel, float]:
         out = self.autopilot.outputs()

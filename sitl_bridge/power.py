@@ -16,7 +16,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
-__all__ = ["MotorEnergy", "PowerLedger", "pack_current_a", "record"]
+__all__ = ["EnergyMeter", "MotorEnergy", "PowerLedger", "pack_current_a", "record"]
 
 _JOULES_PER_WH = 3600.0
 
@@ -80,6 +80,43 @@ def record(
     for name, power in motor_power_w.items():
         motors[name] = _add(motors.get(name, MotorEnergy()), power, dt_s)
     return PowerLedger(ledger.t_s + dt_s, motors, _add(ledger.idle, idle_w, dt_s))
+
+
+class EnergyMeter:
+    """`record` step after step, kept as running sums: the same arithmetic in the same order
+    (so the same floats), without a new ledger per physics step; `ledger()` is the
+    `PowerLedger` those steps make."""
+
+    def __init__(self) -> None:
+        self._t_s = 0.0
+        # name -> [power_w, peak_power_w, drawn_j, net_j], in the order first seen.
+        self._sums: dict[str, list[float]] = {}
+        self._idle = [0.0, 0.0, 0.0, 0.0]
+
+    def add(self, motor_power_w: Mapping[str, float], idle_w: float, dt_s: float) -> None:
+        if dt_s < 0.0:
+            raise ValueError(f"power step must not be negative, got {dt_s} s")
+        sums = self._sums
+        for name, power in motor_power_w.items():
+            entry = sums.get(name)
+            if entry is None:
+                entry = sums[name] = [0.0, 0.0, 0.0, 0.0]
+            _accumulate(entry, power, dt_s)
+        _accumulate(self._idle, idle_w, dt_s)
+        self._t_s += dt_s
+
+    def ledger(self) -> PowerLedger:
+        motors = {name: MotorEnergy(*entry) for name, entry in self._sums.items()}
+        return PowerLedger(self._t_s, motors, MotorEnergy(*self._idle))
+
+
+def _accumulate(entry: list[float], power_w: float, dt_s: float) -> None:
+    """`_add` in place."""
+    energy = power_w * dt_s
+    entry[0] = power_w
+    entry[1] = max(entry[1], power_w)
+    entry[2] = entry[2] + max(0.0, energy)
+    entry[3] = entry[3] + energy
 
 
 def pack_current_a(motor_power_w: Mapping[str, float], idle_w: float, pack_v: float) -> float:

@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+import random
+
 import pytest
 
 from companion.params import load_vehicle
 from companion.params.vehicle import BatteryParams
 from sitl_bridge.battery import Battery, battery_step, initial_state, open_circuit_v
 from sitl_bridge.motor import motor_output
-from sitl_bridge.power import PowerLedger, pack_current_a, record
+from sitl_bridge.power import EnergyMeter, PowerLedger, pack_current_a, record
 
 
 def pack() -> BatteryParams:
@@ -66,3 +68,18 @@ def test_pack_current_carries_the_motor_power() -> None:
     assert current == pytest.approx(0.5 * out.current_a)
     with pytest.raises(ValueError, match="pack voltage"):
         pack_current_a({}, 0.0, 0.0)
+
+
+def test_energy_meter_gives_exactly_the_ledger_of_record_step_by_step() -> None:
+    rng = random.Random(11)
+    names = ["wheel_1", "leg_1", "wheel_2", "leg_2"]
+    ledger, meter = PowerLedger(), EnergyMeter()
+    for _ in range(500):
+        # Driving and regenerating, and a motor that appears only later.
+        powers = {n: rng.uniform(-60.0, 120.0) for n in names[: rng.randint(2, 4)]}
+        dt_s = rng.choice([1.0 / 150.0, 0.02, 0.0])
+        ledger = record(ledger, powers, 12.5, dt_s)
+        meter.add(powers, 12.5, dt_s)
+    assert meter.ledger() == ledger  # the same floats, not merely close
+    with pytest.raises(ValueError, match="must not be negative"):
+        meter.add({}, 0.0, -0.1)

@@ -138,6 +138,8 @@ class Link:
         self.guard: LinkGuard | None = None
         self._hold: _FrameHold | None = None
         self.datagrams_sent = 0
+        self._port: object = None  # the socket `fileno` last saw, and its descriptor
+        self._fd: int | None = None
 
     def guard_with(self, guard: LinkGuard) -> None:
         """Sign and check this link's traffic, and apply the GCS allow-list (signing.py)."""
@@ -146,10 +148,14 @@ class Link:
 
     def fileno(self) -> int | None:
         port = getattr(self._conn, "port", None)
+        if port is self._port:
+            return self._fd  # asked several times a tick: the socket changes only on reconnect
         try:
-            return int(port.fileno()) if port is not None else None
+            fd = int(port.fileno()) if port is not None else None
         except (OSError, ValueError):
             return None
+        self._port, self._fd = port, fd
+        return fd
 
     def refresh_signing(self) -> None:
         """Move the outgoing signing timestamp on with time (signing.py), if this link signs."""

@@ -65,6 +65,7 @@ class RoboClawBus:
             self._units[port] = {a: self._new_unit(a, port, vehicle) for a in addresses}
         self._knees = EmulatedKneeBoard(wiring.knee_sensors)
         self._ptys: dict[str, _Pty] = {}
+        self._channels: dict[Actuator, tuple[ChannelState, int]] = {}
         try:
             for port in self._units:
                 self._ptys[port] = self._open_pty(
@@ -222,9 +223,13 @@ class RoboClawBus:
     # ---- plant <-> controller -----------------------------------------------------------
 
     def _channel(self, actuator: Actuator) -> tuple[ChannelState, int]:
-        w = self._wiring.actuators[actuator]
-        unit = self._units[w.port][w.address]
-        return (unit.m1 if w.channel is Channel.M1 else unit.m2), w.direction
+        channel = self._channels.get(actuator)
+        if channel is None:
+            w = self._wiring.actuators[actuator]
+            unit = self._units[w.port][w.address]
+            channel = (unit.m1 if w.channel is Channel.M1 else unit.m2), w.direction
+            self._channels[actuator] = channel  # asked every tick for every motor
+        return channel
 
     def duty(self, actuator: Actuator) -> float:
         """The actuator's duty in [-1, 1], in its own positive sense (0 after a timeout)."""
