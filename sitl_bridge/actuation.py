@@ -13,7 +13,7 @@ The duties are read once per tick: nothing can change them between the tick's ph
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 
 from companion.geometry import Wheel
 from companion.params.vehicle import VehicleParams
@@ -33,6 +33,19 @@ from sitl_bridge.roboclaw import RoboClawBus
 __all__ = ["Actuation"]
 
 _WHEELS = tuple(Wheel)
+
+
+def _shaft_rates(plant: Plant) -> tuple[Sequence[float], Sequence[float]]:
+    """Wheel spin and hip rates in `Wheel` order: from the plant directly when it can give
+    them without building its truth (the PyBullet plant), else from `truth()`."""
+    direct = getattr(plant, "shaft_rates_radps", None)
+    if direct is not None:
+        rates: tuple[Sequence[float], Sequence[float]] = direct()
+        return rates
+    t = plant.truth()
+    return [t.wheels[w].spin_rate_radps for w in _WHEELS], [
+        t.legs[w].alpha_rate_radps for w in _WHEELS
+    ]
 
 
 class Actuation:
@@ -63,19 +76,19 @@ class Actuation:
         dt_s: float,
     ) -> None:
         """One physics step of `dt_s` at these duties."""
-        truth = plant.truth()
+        spin, hip = _shaft_rates(plant)
         volts = battery.voltage_v
         wheel_motor, leg_motor = self._vehicle.wheel_motor, self._vehicle.leg_motor
         power_w: dict[str, float] = {}  # wheel_1, leg_1, wheel_2, ...: the order summed
         wheel_torque: dict[Wheel, float] = {}
         leg_torque: dict[Wheel, float] = {}
         currents = self._currents
-        for w, wheel_key, leg_key in self._corners:
+        for i, (w, wheel_key, leg_key) in enumerate(self._corners):
             # As `plants.drivetrain.motor_outputs`: duty clamped to ±1, times the pack voltage.
             duty = max(-1.0, min(1.0, wheel_duty.get(w, 0.0)))
-            wheel = motor_output(wheel_motor, duty * volts, truth.wheels[w].spin_rate_radps)
+            wheel = motor_output(wheel_motor, duty * volts, spin[i])
             duty = max(-1.0, min(1.0, leg_duty.get(w, 0.0)))
-            leg = motor_output(leg_motor, duty * volts, truth.legs[w].alpha_rate_radps)
+            leg = motor_output(leg_motor, duty * volts, hip[i])
             power_w[wheel_key] = wheel.electrical_power_w
             power_w[leg_key] = leg.electrical_power_w
             currents[wheel_key] = wheel.current_a

@@ -138,7 +138,8 @@ class Autopilot:
         if not self.armed:
             return [NEUTRAL_PWM_US if i in (0, 2) else 0 for i in range(16)]
         out = list(self.servo_pwm_us)
-        left, right = self.outputs().left, self.outputs().right
+        outputs = self.outputs()
+        left, right = outputs.left, outputs.right
         for i, value in ((0, left), (2, right)):
             if value is not None:
                 out[i] = round(NEUTRAL_PWM_US + 500.0 * value)

@@ -194,6 +194,12 @@ class PyBulletPlant:
 
     # --- more than the contract, for the bridge and the tests -----------------------------
 
+    def shaft_rates_radps(self) -> tuple[list[float], list[float]]:
+        """Wheel spin and hip rates now, in `Wheel` order: what `truth()` reports, without
+        building it (the motor model reads them every physics step; truth is read per tick)."""
+        js = self._joint_states
+        return list(self._spin_rate), [js[i][1] for i in range(4)]
+
     @property
     def dt_s(self) -> float:
         return self._dt_s

@@ -182,9 +182,12 @@ class RoboClawBus:
             if not packets:
                 continue
             answered = True
-            replies = [r for r in (p.answer(packet, t_s) for packet in packets) if r]
-            if replies:
-                self._write(p, replies[0] if len(replies) == 1 else b"".join(replies))
+            if len(packets) == 1:  # the driver's way: one request, its reply awaited
+                reply = p.answer(packets[0], t_s)
+            else:
+                reply = b"".join(r for r in (p.answer(packet, t_s) for packet in packets) if r)
+            if reply:
+                self._write(p, reply)
         if answered or self._feedback_moved or t_s != self._ticked_s:
             for unit in self._all_units:
                 unit.tick(t_s)
