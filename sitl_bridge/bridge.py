@@ -39,7 +39,7 @@ from sitl_bridge.params import SimParams
 from sitl_bridge.plant_factory import make_plant
 from sitl_bridge.power import PowerLedger
 from sitl_bridge.roboclaw import RoboClawBus
-from sitl_bridge.sensors import GpsModel, ImuModel, SensorParams
+from sitl_bridge.sensors import GpsModel, HeadingModel, ImuModel, SensorParams
 
 __all__ = ["DEFAULT_HOME", "Bridge", "BridgeConfig", "BridgeError", "ClockMode"]
 
@@ -65,7 +65,9 @@ class Bridge:
         self.sim_clock = ManualClock()
         self.wall = MonotonicClock()
         seed = sim.physics.seed if config.seed is None else config.seed
-        imu_rng, gps_rng = (np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(2))
+        # spawn(3)'s first two children are spawn(2)'s: the IMU and GPS streams of a seed stay.
+        streams = np.random.SeedSequence(seed).spawn(3)
+        imu_rng, gps_rng, heading_rng = (np.random.default_rng(s) for s in streams)
         self.plant = make_plant(
             config.physics,
             self.vehicle,
@@ -77,6 +79,7 @@ class Bridge:
         )
         self.imu_model = ImuModel(sensors, imu_rng)
         self.gps_model = GpsModel(sensors, config.home, gps_rng)
+        self.heading_model = HeadingModel(sensors, heading_rng)
         self.gps_period_s = 1.0 / sensors.gps.rate_hz
         self.battery = Battery(self.vehicle.battery, sim.battery.initial_soc)
         self.autopilot = Autopilot(
@@ -114,6 +117,7 @@ class Bridge:
         truth = self.plant.truth()
         self.imu = self.imu_model.sample(truth)
         self.gps = self.gps_model.sample(truth)
+        self.ahrs_yaw_rad = self.heading_model.sample(truth)
         self._next_gps_s = self.gps_period_s
         self._snapshot = self._make_snapshot()
         self.autopilot.snapshot = self._snapshot
@@ -252,6 +256,7 @@ class Bridge:
         self.sim_clock.set(t_s)
         truth = self.plant.truth()
         self.imu = self.imu_model.sample(truth)
+        self.ahrs_yaw_rad = self.heading_model.sample(truth)
         if t_s + 1e-9 >= self._next_gps_s:
             self.gps = self.gps_model.sample(truth)
             self._next_gps_s += self.gps_period_s
@@ -296,6 +301,7 @@ class Bridge:
             battery=telemetry.BatteryState(b.voltage_v, b.current_a, b.charge_used_ah, b.soc),
             home=self.autopilot.home,
             origin=self.config.home,  # the plant's NED origin; home may move, the origin not
+            ahrs_yaw_rad=self.ahrs_yaw_rad,
             unix_time_s=self.params.clock.start_unix_time_s + self.t_s,
             status=self.autopilot.status(),
         )

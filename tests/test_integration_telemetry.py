@@ -123,7 +123,7 @@ def test_a_plant_that_does_not_wrap_its_yaw_is_wrapped_on_the_wire(
     # The Plant protocol does not promise a wrapped yaw (a multibody plant may integrate it).
     snap = rig.bridge._make_snapshot()
     truth = replace(snap.truth, attitude=Euler(0.01, -0.02, yaw_rad))
-    snap = replace(snap, truth=truth)
+    snap = replace(snap, truth=truth, ahrs_yaw_rad=yaw_rad)  # the autopilot's yaw: unwrapped too
     expected = wrap_pi(yaw_rad)
     for kind in ("ATTITUDE", "SIM_STATE"):
         msg = telemetry.build(kind, snap)

@@ -30,6 +30,11 @@ gps:
   satellites: 12  # [0, 64]; satellites used with a good sky view
   hdop: 0.9  # [0.5, 50]; horizontal dilution of precision with that view
   outage_satellites: 3  # [0, 64]; satellites seen during an outage
+heading:
+  bias_sigma_deg: 2.0  # [0, 90] deg; slowly varying yaw error, 1σ (ground anomaly, declination, currents)
+  bias_time_constant_s: 300.0  # [1, 100000] s; its correlation time (first-order Gauss-Markov)
+  hard_iron_deg: 2.0  # [0, 45] deg; once-per-turn error left by the compass calibration, amplitude
+  noise_deg: 0.2  # [0, 30] deg; white noise of the reported yaw, 1σ
 events:
   outage_start_s: 0.0  # [0, 1e+06] s; start of a GPS outage (no fix)
   outage_duration_s: 0.0  # [0, 1e+06] s; its length; 0 for no outage

@@ -91,6 +91,7 @@ class Snapshot:
     unix_time_s: float
     status: Status
     origin: GeoPoint  # where the plant's NED frame is anchored (fixed for the whole run)
+    ahrs_yaw_rad: float | None = None  # the autopilot's yaw (sensors.HeadingModel); None: truth
 
     @functools.cached_property
     def position(self) -> GeoPoint:
@@ -103,3 +104,11 @@ class Snapshot:
         """The plant's attitude with yaw wrapped: a plant may integrate yaw past ±π."""
         a = self.truth.attitude
         return Euler(a.roll_rad, a.pitch_rad, wrap_pi(a.yaw_rad))
+
+    @functools.cached_property
+    def ahrs_euler(self) -> Euler:
+        """The autopilot's attitude estimate: the plant's, with the heading model's yaw."""
+        if self.ahrs_yaw_rad is None:
+            return self.euler
+        a = self.truth.attitude
+        return Euler(a.roll_rad, a.pitch_rad, wrap_pi(self.ahrs_yaw_rad))

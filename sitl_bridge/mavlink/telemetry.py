@@ -5,8 +5,10 @@ SYSTEM_TIME's UNIX time is `start_unix_time_s` + t. Units and frames as MAVLink 
 field (degE7, mm, cm/s, cdeg, mG, mrad/s); the conversions are `companion.wire_units`.
 The state they report is a `Snapshot` (snapshot.py, its types re-exported here).
 The autopilot's own estimate (GLOBAL_POSITION_INT, LOCAL_POSITION_NED, ATTITUDE) is the plant's
-truth, as a well-tuned EKF would give it; the raw sensor messages (RAW_IMU, HIGHRES_IMU,
-GPS_RAW_INT) carry the sensor models' samples with their noise. SIM_STATE carries the truth
+truth, as a well-tuned EKF would give it, but for its yaw (ATTITUDE, ATTITUDE_QUATERNION, the
+headings), which carries a compass-class error (`Snapshot.ahrs_yaw_rad`, sensors/heading.py);
+the raw sensor messages (RAW_IMU, HIGHRES_IMU, GPS_RAW_INT) carry the sensor models' samples
+with their noise. SIM_STATE carries the truth
 itself, as ArduPilot's SITL sends it, for a companion that judges its control alone.
 
 Positions are about the fixed NED origin of the simulation (the EKF origin, where the plant's
@@ -154,7 +156,7 @@ def _highres_imu(s: Snapshot) -> mav.MAVLink_message:
 
 
 def _attitude(s: Snapshot) -> mav.MAVLink_message:
-    e, w = s.euler, s.truth.omega_frd_radps
+    e, w = s.ahrs_euler, s.truth.omega_frd_radps
     return mav.MAVLink_attitude_message(_ms(s.t_s), e.roll_rad, e.pitch_rad, e.yaw_rad, *w)
 
 
@@ -188,7 +190,7 @@ def _sim_state(s: Snapshot) -> mav.MAVLink_message:
 def _global_position_int(s: Snapshot) -> mav.MAVLink_message:
     p = s.position
     vn, ve, vd = s.truth.vel_ned_mps
-    hdg = wu.cdeg_from_rad(s.truth.attitude.yaw_rad) % 36000
+    hdg = wu.cdeg_from_rad(s.ahrs_euler.yaw_rad) % 36000
     return mav.MAVLink_global_position_int_message(
         _ms(s.t_s),
         wu.degE7_from_deg(p.lat_deg),
@@ -211,7 +213,7 @@ def _local_position_ned(s: Snapshot) -> mav.MAVLink_message:
 def _vfr_hud(s: Snapshot) -> mav.MAVLink_message:
     vn, ve, vd = s.truth.vel_ned_mps
     speed = math.hypot(vn, ve)
-    hdg = round(math.degrees(s.truth.attitude.yaw_rad)) % 360
+    hdg = round(math.degrees(s.ahrs_euler.yaw_rad)) % 360
     throttle = max(abs(p - 1500) for p in s.status.servo_pwm_us[:4]) // 5
     alt = s.position.alt_m
     return mav.MAVLink_vfr_hud_message(speed, speed, hdg, min(100, throttle), alt, -vd)
@@ -305,7 +307,7 @@ def _position_target_global_int(s: Snapshot) -> mav.MAVLink_message | None:
 
 
 def attitude_quaternion(s: Snapshot) -> mav.MAVLink_message:
-    q = quaternion_from_euler(s.euler)
+    q = quaternion_from_euler(s.ahrs_euler)
     w = s.truth.omega_frd_radps
     return mav.MAVLink_attitude_quaternion_message(
         _ms(s.t_s), q.w, q.x, q.y, q.z, *w, [0.0, 0.0, 0.0, 0.0]

@@ -2,7 +2,8 @@
 
 Noise figures are those of the parts on the rover: a Pixhawk 2 Cube's ICM-20602-class IMU
 (SPEC §13: gyro about 4 mdps/√Hz, accelerometer about 100 µg/√Hz) and a u-blox M8/M9-class
-GPS (1.5-2.5 m CEP). `mode: perfect` turns every noise, bias and latency off; scheduled outages
+GPS (1.5-2.5 m CEP), and the autopilot's yaw with a compass-class error (heading.py).
+`mode: perfect` turns every noise, bias and latency off; scheduled outages
 and glitches still happen in either mode, so glitch handling can be tested on clean data.
 """
 
@@ -12,7 +13,7 @@ from dataclasses import dataclass
 
 from companion.params.schema import ParamError, choice, integer, number, section
 
-__all__ = ["GpsEventParams", "GpsParams", "ImuParams", "SensorParams"]
+__all__ = ["GpsEventParams", "GpsParams", "HeadingParams", "ImuParams", "SensorParams"]
 
 
 @dataclass(frozen=True)
@@ -66,6 +67,26 @@ class GpsParams:
 
 
 @dataclass(frozen=True)
+class HeadingParams:
+    """The autopilot's yaw error on a rover with a compass (heading.py)."""
+
+    bias_sigma_rad: float = number(
+        2.0,
+        "deg",
+        0.0,
+        90.0,
+        "slowly varying yaw error, 1σ (ground anomaly, declination, currents)",
+    )
+    bias_time_constant_s: float = number(
+        300.0, "s", 1.0, 1e5, "its correlation time (first-order Gauss-Markov)"
+    )
+    hard_iron_rad: float = number(
+        2.0, "deg", 0.0, 45.0, "once-per-turn error left by the compass calibration, amplitude"
+    )
+    noise_rad: float = number(0.2, "deg", 0.0, 30.0, "white noise of the reported yaw, 1σ")
+
+
+@dataclass(frozen=True)
 class GpsEventParams:
     """One outage and one glitch, by simulated time; duration 0 means none."""
 
@@ -84,6 +105,7 @@ class SensorParams:
     )
     imu: ImuParams = section(ImuParams)
     gps: GpsParams = section(GpsParams)
+    heading: HeadingParams = section(HeadingParams)
     events: GpsEventParams = section(GpsEventParams)
 
     def __post_init__(self) -> None:
