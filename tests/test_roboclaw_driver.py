@@ -171,6 +171,20 @@ def test_missing_device_is_a_port_error(clock: MonotonicClock, tmp_path: Path) -
         PacketSerialPort(str(tmp_path / "ttyACM9"), 115200, LINK, clock)
 
 
+def test_an_exchange_on_a_closed_port_is_a_port_error(
+    served: tuple[RoboClawBus, ServeThread], clock: MonotonicClock
+) -> None:
+    bus, _ = served
+    port = PacketSerialPort(bus.ports()["wheels_front"], 115200, LINK, clock)
+    unit = RoboClaw(port, 0x80)
+    assert unit.read_status() >= 0
+    port.close()
+    with pytest.raises(RoboClawPortError):
+        unit.read_status()
+    with pytest.raises(RoboClawPortError):
+        unit.set_duties(0.0, 0.0)
+
+
 def test_status_flags_are_named() -> None:
     assert describe_status(0x010040) == ["M1 driver fault", "M1 over-current warning"]
     assert describe_status(0x80000000) == ["unknown flags 0x80000000"]

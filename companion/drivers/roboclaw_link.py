@@ -137,15 +137,18 @@ class PacketSerialPort:
         except (serial.SerialException, OSError, ValueError) as exc:
             raise RoboClawPortError(device, 0, 0, f"cannot open serial port: {exc}") from exc
         self._serial.reset_input_buffer()
+        self._fd: int = self._serial.fileno()
         self.last_ok_s: float | None = None
+        self._reads: dict[tuple[int, int, int], PendingExchange] = {}
         self.attempts = 0
         self.failures = 0
 
     def close(self) -> None:
         self._serial.close()
+        self._fd = -1  # an exchange after close is a port error, not a write to a reused fd
 
     def fileno(self) -> int:
-        return int(self._serial.fileno())
+        return self._fd
 
     @property
     def reply_timeout_s(self) -> float:
@@ -193,11 +196,19 @@ class PacketSerialPort:
         return self._start(PendingExchange(address, command, frame, None, 1, acknowledged))
 
     def start_read(self, address: int, command: int, data_bytes: int) -> PendingExchange:
-        def checked(reply: bytes) -> bytes:
-            return self._checked(address, command, reply)
+        # A read's request and checks depend on nothing but these three: built once, the
+        # same (immutable) exchange is sent again every tick.
+        key = (address, command, data_bytes)
+        pending = self._reads.get(key)
+        if pending is None:
 
-        frame = read_request(address, command)
-        return self._start(PendingExchange(address, command, frame, None, data_bytes + 2, checked))
+            def checked(reply: bytes) -> bytes:
+                return self._checked(address, command, reply)
+
+            frame = read_request(address, command)
+            pending = PendingExchange(address, command, frame, None, data_bytes + 2, checked)
+            self._reads[key] = pending
+        return self._start(pending)
 
     def finish(self, pending: PendingExchange) -> Any:
         """The answer to a started exchange, after at most `retries` further attempts."""
@@ -246,7 +257,8 @@ class PacketSerialPort:
 
     def _send(self, frame: bytes, address: int, command: int) -> None:
         try:
-            self._serial.reset_input_buffer()
+            # pyserial's reset_input_buffer, without its two calls around the flush.
+            termios.tcflush(self._fd, termios.TCIFLUSH)
             # No flush (tcdrain) after it: the send is done once the kernel holds the whole
             # frame, and waiting for the line to drain too only delays the start of the
             # reply's wait, thirteen times a tick. pyserial keeps the device non-blocking, so
@@ -254,12 +266,12 @@ class PacketSerialPort:
             # write_timeout) sends any rest. A frame is a few bytes, so the first write takes
             # it whole, without pyserial's select for writability after it.
             try:
-                sent = os.write(self._serial.fileno(), frame)
+                sent = os.write(self._fd, frame)
             except BlockingIOError:
                 sent = 0
             if sent < len(frame):
                 self._serial.write(frame[sent:])
-        except _PORT_ERRORS as exc:
+        except (*_PORT_ERRORS, ValueError) as exc:  # ValueError: the port closed (fd -1)
             raise RoboClawPortError(self.device, address, command, f"write failed: {exc}") from exc
 
     def _read(self, n: int, address: int, command: int) -> bytes:
