@@ -6,8 +6,10 @@ a loaded host, where wall-clock ratios do not.
 
 - `tick`: the bridge (PyBullet plant, lockstep clock) with its links on free loopback ports and
   nobody listening, ticked `--ticks` times after a warm-up; `Bridge.tick` split into the physics
-  (`Actuation.step`, the plant's substeps), the telemetry (snapshot, build, pack, send, LS_TICK)
-  and the rest; UDP datagrams sent per tick on the companion link.
+  (`Actuation.step`, the plant's substeps), the companion's telemetry (build, pack, send), the
+  ground station's (built and sent after the companion's datagram has left) and the rest; the
+  part of the tick before LS_TICK leaves (`to_ls_tick_cpu_ms`: what the companion waits for);
+  UDP datagrams sent per tick on the companion link.
 - `serial`: the RoboClaw emulation on its ptys, a child process playing the companion's serial
   traffic (encoder and speed reads, duty writes, one reply awaited each, as the driver does);
   the bridge side's CPU per packet served (read, framing, CRC, reply, write).
@@ -77,26 +79,48 @@ def tick_cpu(ticks: int) -> dict[str, float]:
         for _ in range(WARMUP_TICKS):
             bridge.tick()
         physics = _CpuMeter(bridge.actuation.step)
-        telemetry = _CpuMeter(bridge._send_telemetry)
         bridge.actuation.step = physics  # type: ignore[method-assign]
+        send_telemetry = bridge._send_telemetry
+        link_cpu = {bridge.companion.name: 0.0, bridge.gcs.name: 0.0}
+
+        def telemetry(link: Any, built: Any) -> Any:
+            t0 = time.process_time()
+            try:
+                return send_telemetry(link, built)
+            finally:
+                link_cpu[link.name] += time.process_time() - t0
+
         bridge._send_telemetry = telemetry  # type: ignore[method-assign]
+        sent = bridge.lockstep.sent
+        to_ls_tick = {"start": 0.0, "cpu": 0.0}
+
+        def lockstep_sent(k: int, wall_s: float) -> None:
+            to_ls_tick["cpu"] += time.process_time() - to_ls_tick["start"]
+            sent(k, wall_s)
+
+        bridge.lockstep.sent = lockstep_sent  # type: ignore[method-assign]
         link = bridge.companion
         sent0 = getattr(link, "datagrams_sent", 0)
         t0 = time.process_time()
         for _ in range(ticks):
+            to_ls_tick["start"] = time.process_time()
             bridge.tick()
             bridge.serve(0.0)
         total = time.process_time() - t0
-        sent = getattr(link, "datagrams_sent", float("nan")) - sent0
+        datagrams = getattr(link, "datagrams_sent", float("nan")) - sent0
     finally:
         bridge.close()
     per = 1e3 / ticks
+    companion, gcs = link_cpu[bridge.companion.name], link_cpu[bridge.gcs.name]
     return {
         "tick_cpu_ms": round(total * per, 3),
+        "to_ls_tick_cpu_ms": round(to_ls_tick["cpu"] * per, 3),
         "physics_cpu_ms": round(physics.cpu_s * per, 3),
-        "telemetry_cpu_ms": round(telemetry.cpu_s * per, 3),
-        "rest_cpu_ms": round((total - physics.cpu_s - telemetry.cpu_s) * per, 3),
-        "companion_datagrams_per_tick": round(sent / ticks, 2),
+        "telemetry_cpu_ms": round((companion + gcs) * per, 3),  # tools/bench.py reads it
+        "telemetry_companion_cpu_ms": round(companion * per, 3),
+        "telemetry_gcs_cpu_ms": round(gcs * per, 3),
+        "rest_cpu_ms": round((total - physics.cpu_s - companion - gcs) * per, 3),
+        "companion_datagrams_per_tick": round(datagrams / ticks, 2),
     }
 
 
