@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from companion.frames import Euler, rotation_from_euler
-from companion.geometry import Wheel, knee_frd_m, wheel_centre_frd_m
+from companion.geometry import Wheel, knee_frd_m
 from companion.params.vehicle import VehicleParams
 from companion.wire_units import G_MPS2
 
@@ -49,6 +49,7 @@ __all__ = [
 Vec3 = tuple[float, float, float]
 
 _WHEELS = tuple(Wheel)  # iterating the enum class itself costs a generator per loop
+_X_SIGN = {w: w.x_sign for w in _WHEELS}  # a property call chain per use otherwise
 # The ground fit's normal equations are solved in closed form unless the centres' spread in
 # x and y is this close to degenerate (relative determinant).
 _PLANE_CONDITION = 1e-9
@@ -71,7 +72,7 @@ def _rot_y_jacobian(sign: float, point: np.ndarray, pivot: np.ndarray) -> np.nda
 
 def hip_point_frd_m(vehicle: VehicleParams, wheel: Wheel) -> np.ndarray:
     leg = vehicle.leg
-    return np.array([wheel.x_sign * leg.hip_x_m, wheel.y_sign * leg.hip_y_m, 0.0])
+    return np.array([_X_SIGN[wheel] * leg.hip_x_m, wheel.y_sign * leg.hip_y_m, 0.0])
 
 
 @dataclass(frozen=True)
@@ -93,11 +94,18 @@ class LegJacobians:
 
 
 def leg_jacobians(vehicle: VehicleParams, wheel: Wheel, leg: LegState) -> LegJacobians:
+    knee = knee_frd_m(vehicle, wheel, leg.alpha_rad)
+    x_sign = _X_SIGN[wheel]
+    # `wheel_centre_frd_m`'s sums from the knee already at hand (it would place it again):
+    # the lower link points at α − β from the vertical.
+    lower = vehicle.leg.lower_length_m
+    phi = leg.alpha_rad - leg.beta_rad
+    centre = (knee[0] + x_sign * lower * math.sin(phi), knee[1], knee[2] + lower * math.cos(phi))
     return LegJacobians(
         hip_m=hip_point_frd_m(vehicle, wheel),
-        knee_m=np.array(knee_frd_m(vehicle, wheel, leg.alpha_rad)),
-        centre_m=np.array(wheel_centre_frd_m(vehicle, wheel, leg.alpha_rad, leg.beta_rad)),
-        x_sign=wheel.x_sign,
+        knee_m=np.array(knee),
+        centre_m=np.array(centre),
+        x_sign=x_sign,
     )
 
 

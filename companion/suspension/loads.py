@@ -62,6 +62,10 @@ _WHEELS = tuple(Wheel)
 _EYE3 = np.eye(3)
 _EYE12 = np.eye(12)
 _ZERO12 = np.zeros(12)
+# The force-balance rows of A (SPEC §5): Σ f_i, the identity on each wheel's block.
+_FORCE_ROWS = np.zeros((6, 12))
+for _i in range(4):
+    _FORCE_ROWS[0:3, 3 * _i : 3 * _i + 3] = _EYE3
 _TWO_OVER_PI = 2.0 / math.pi
 
 
@@ -208,11 +212,19 @@ def _estimate(
     contacts = geo.contacts_frd_m
 
     # Hard constraints A f = b: force and moment balance of the whole rover (SPEC §5, −Lᵀf = w).
-    a_mat = np.zeros((6, 12))
+    # The force rows are the same every tick; each moment block is skew(p_i − com), set
+    # element by element (a few floats, where building and placing 3×3 arrays costs more).
+    a_mat = _FORCE_ROWS.copy()
+    com_x, com_y, com_z = com.tolist()
     for i, w in enumerate(_WHEELS):
-        a_mat[0:3, 3 * i : 3 * i + 3] = _EYE3
-        a_mat[3:6, 3 * i : 3 * i + 3] = _skew(contacts[w] - com)
-    b_vec = np.concatenate([mass * s, np.zeros(3)])
+        p_x, p_y, p_z = contacts[w].tolist()
+        r0, r1, r2 = p_x - com_x, p_y - com_y, p_z - com_z
+        c = 3 * i
+        a_mat[3, c + 1], a_mat[3, c + 2] = -r2, r1
+        a_mat[4, c], a_mat[4, c + 2] = r2, -r0
+        a_mat[5, c], a_mat[5, c + 1] = -r1, r0
+    s0, s1, s2 = s.tolist()
+    b_vec = np.array([mass * s0, mass * s1, mass * s2, 0.0, 0.0, 0.0])
 
     # The closure alone (equal compliance) bounds what a wheel torque can say: a wheel driven
     # past μ N r spins up and pushes with about its grip (and its motor, at full duty, no
