@@ -143,10 +143,17 @@ class Bridge:
                 if mode is ClockMode.LOCKSTEP and self.lockstep.synced:
                     continue  # the companion answered while we paced: go on in lockstep
             else:
-                self._wait_for_companion()
-                if not self.lockstep.synced:
+                # What the GCS is sent while the companion computes (its forwarded messages,
+                # replies) goes with the next tick's GCS datagram, after LS_TICK: in order, and
+                # off the companion's path (a long wait sends it at once: _wait_for_companion).
+                with self.gcs.batch():
+                    self._wait_for_companion()
+                    stepped = self.lockstep.synced
+                    if stepped:
+                        self.tick()
+                if not stepped:
                     self._wall_origin_s = self.wall.now_s() - self.t_s
-                    continue
+                continue
             self.tick()
 
     @property
@@ -203,11 +210,13 @@ class Bridge:
         """Serve until LS_DONE of the tick sent (or the lockstep timeout); LS_TICK again every
         retry interval meanwhile, so a lost LS_TICK or LS_DONE costs one interval."""
         rule = self.lockstep
-        now_s = self.wall.now_s()
+        now_s = started_s = self.wall.now_s()
         while not self._stop and not rule.may_step(now_s):
             self.serve(rule.wait_s(now_s, POLL_S))
             self._heartbeat_while_waiting()
             now_s = self.wall.now_s()
+            if now_s - started_s >= POLL_S:
+                self.gcs.flush()  # a GCS reply held for the next tick waits no longer than this
             if rule.resend_due(now_s):
                 self.companion.send(ls.tick_message(self.k, self.t_s))
                 rule.resent(now_s)

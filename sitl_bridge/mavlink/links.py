@@ -241,6 +241,14 @@ class Link:
         as fit (module doc). Nested batches join the outer one."""
         return _Batch(self)
 
+    def flush(self) -> None:
+        """Inside a batch: send what it holds now, in order; it goes on holding what follows."""
+        hold = self._hold
+        if hold is not None and hold.frames:
+            frames, hold.frames = hold.frames, []
+            for datagram in datagrams(frames):
+                self._write(datagram)
+
     def _write(self, data: bytes) -> None:
         try:
             self._conn.write(data)
