@@ -6,7 +6,8 @@ One tick of the control period T (default 1/50 s) at t_k = k T:
      throttle when it drives the wheels) becomes armature voltage, the DC motor model gives the
      torque; the pack supplies the power;
   3. sample the sensors, feed encoders, currents, knee angles and battery back to the RoboClaws;
-  4. send every telemetry message due up to t_k on both links, then LS_TICK on the companion link.
+  4. send every telemetry message due up to t_k on both links, then LS_TICK on the companion link;
+     the companion's datagram first, the GCS's after it (built while the companion computes).
 Clock modes: `lockstep` waits for the companion's LS_DONE (lockstep.py), `realtime` paces to the
 wall clock, `fast` free-runs. The wire format is specified in sitl_bridge/README.md.
 """
