@@ -9,7 +9,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from enum import StrEnum
 
 from companion.geometry import Wheel
@@ -51,34 +51,56 @@ class Channel(StrEnum):
 
 @dataclass(frozen=True, order=True)
 class Actuator:
-    """One motor of the rover: the wheel motor or the leg (hip) motor of a corner."""
+    """One motor of the rover: the wheel motor or the leg (hip) motor of a corner.
+
+    The control loop keys its per-motor dicts by these a few dozen times a tick: the hash is
+    computed once, and `wheel_motor`/`leg_motor` hand out one shared instance per motor (a
+    dict lookup then finds its key by identity, without comparing fields)."""
 
     kind: ActuatorKind
     wheel: Wheel
+    _hash: int = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_hash", hash((self.kind, self.wheel)))
+
+    def __hash__(self) -> int:
+        return self._hash
+
+    def __reduce__(self) -> tuple[type[Actuator], tuple[ActuatorKind, Wheel]]:
+        # Rebuilt from its fields, so a copy in another process hashes as that process does.
+        return (type(self), (self.kind, self.wheel))
 
     @classmethod
     def wheel_motor(cls, wheel: Wheel) -> Actuator:
-        return cls(ActuatorKind.WHEEL, wheel)
+        return _WHEEL_MOTORS[wheel] if cls is Actuator else cls(ActuatorKind.WHEEL, wheel)
 
     @classmethod
     def leg_motor(cls, wheel: Wheel) -> Actuator:
-        return cls(ActuatorKind.LEG, wheel)
+        return _LEG_MOTORS[wheel] if cls is Actuator else cls(ActuatorKind.LEG, wheel)
 
     @property
     def key(self) -> str:
         """Name in the wiring file: `wheel_2`, `leg_4`."""
-        return f"{self.kind.value}_{int(self.wheel)}"
+        return _KEYS.get(self) or f"{self.kind.value}_{int(self.wheel)}"
 
     @classmethod
     def from_key(cls, key: str) -> Actuator:
         kind, _, number_text = key.partition("_")
         try:
-            return cls(ActuatorKind(kind), Wheel(int(number_text)))
+            made = cls(ActuatorKind(kind), Wheel(int(number_text)))
         except ValueError as exc:
             raise ParamError(f"{key!r} is not wheel_1..wheel_4 or leg_1..leg_4") from exc
+        return _SHARED.get(made, made) if cls is Actuator else made
 
 
-ALL_ACTUATORS = tuple(Actuator(k, w) for k in ActuatorKind for w in Wheel)
+_WHEEL_MOTORS = {w: Actuator(ActuatorKind.WHEEL, w) for w in Wheel}
+_LEG_MOTORS = {w: Actuator(ActuatorKind.LEG, w) for w in Wheel}
+_KEYS = {
+    a: f"{a.kind.value}_{int(a.wheel)}" for a in (*_WHEEL_MOTORS.values(), *_LEG_MOTORS.values())
+}
+_SHARED = {a: a for a in (*_WHEEL_MOTORS.values(), *_LEG_MOTORS.values())}
+ALL_ACTUATORS = tuple(_SHARED[Actuator(k, w)] for k in ActuatorKind for w in Wheel)
 
 
 @dataclass(frozen=True)
