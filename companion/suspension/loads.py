@@ -172,12 +172,22 @@ def _accumulate(
 ) -> None:
     """Add one soft row r·f = value (± sigma) to a wheel's normal-equation block: h += r rᵀ,
     gz += r·value, both over sigma²."""
-    row = (r0 / sigma, r1 / sigma, r2 / sigma)
+    a0, a1, a2 = r0 / sigma, r1 / sigma, r2 / sigma
     z = value / sigma
-    for a in range(3):
-        gz[a] += row[a] * z
-        for b in range(3):
-            h[3 * a + b] += row[a] * row[b]
+    gz[0] += a0 * z
+    gz[1] += a1 * z
+    gz[2] += a2 * z
+    # Written out, row-major; r rᵀ is symmetric (a·b = b·a exactly in floating point).
+    p01, p02, p12 = a0 * a1, a0 * a2, a1 * a2
+    h[0] += a0 * a0
+    h[1] += p01
+    h[2] += p02
+    h[3] += p01
+    h[4] += a1 * a1
+    h[5] += p12
+    h[6] += p02
+    h[7] += p12
+    h[8] += a2 * a2
 
 
 def estimate_loads(

@@ -119,21 +119,23 @@ def leg_effectiveness(
 
 
 def _solve_normal_equations(plate: list[tuple[float, float, float]]) -> np.ndarray:
-    """(PᵀP)⁻¹Pᵀ of a full-column-rank 4×3 P, the 3×3 inverse by its adjugate."""
-    m = [[sum(r[a] * r[b] for r in plate) for b in range(3)] for a in range(3)]
-    cof = [
-        [
-            m[(a + 1) % 3][(b + 1) % 3] * m[(a + 2) % 3][(b + 2) % 3]
-            - m[(a + 1) % 3][(b + 2) % 3] * m[(a + 2) % 3][(b + 1) % 3]
-            for b in range(3)
-        ]
-        for a in range(3)
+    """(PᵀP)⁻¹Pᵀ of a full-column-rank 4×3 P, the 3×3 inverse by its adjugate. Written out
+    (the sums run over the four rows in order), where comprehensions cost more than the
+    arithmetic."""
+    r0, r1, r2, r3 = plate
+    m = [
+        [r0[a] * r0[b] + r1[a] * r1[b] + r2[a] * r2[b] + r3[a] * r3[b] for b in (0, 1, 2)]
+        for a in (0, 1, 2)
     ]
-    det = m[0][0] * cof[0][0] + m[0][1] * cof[0][1] + m[0][2] * cof[0][2]
-    # m is symmetric, so its inverse is cofᵀ/det = cof/det.
-    return np.array(
-        [[sum(cof[a][k] * r[k] for k in range(3)) / det for r in plate] for a in range(3)]
+    (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = m
+    cof = (
+        (m11 * m22 - m12 * m21, m12 * m20 - m10 * m22, m10 * m21 - m11 * m20),
+        (m21 * m02 - m22 * m01, m22 * m00 - m20 * m02, m20 * m01 - m21 * m00),
+        (m01 * m12 - m02 * m11, m02 * m10 - m00 * m12, m00 * m11 - m01 * m10),
     )
+    det = m00 * cof[0][0] + m01 * cof[0][1] + m02 * cof[0][2]
+    # m is symmetric, so its inverse is cofᵀ/det = cof/det.
+    return np.array([[(c[0] * r[0] + c[1] * r[1] + c[2] * r[2]) / det for r in plate] for c in cof])
 
 
 def null_vector_3x4(m: np.ndarray) -> np.ndarray:
