@@ -192,17 +192,34 @@ class ChassisLoop:
 
     def signals(self) -> dict[str, float]:
         out: dict[str, float] = {
-            f"wheel_torque_{int(w)}_nm": t for w, t in self._wheel_torque.items()
+            _NAMES[w][0]: self._wheel_torque[w] for w in _WHEELS if w in self._wheel_torque
         }
         if self._legs is not None:
             for w, leg in self._legs.legs.items():
-                out[f"alpha_{int(w)}_rad"] = leg.alpha_rad
-                out[f"beta_{int(w)}_rad"] = leg.beta_rad
+                names = _NAMES[w]
+                out[names[1]] = leg.alpha_rad
+                out[names[2]] = leg.beta_rad
         if self.last is not None:
-            for w in Wheel:
-                out[f"leg_torque_{int(w)}_nm"] = self.last.leg_torque_nm[w]
-                out[f"load_{int(w)}_n"] = self.last.loads.normal_load_n[w]
+            torque, loads = self.last.leg_torque_nm, self.last.loads.normal_load_n
+            for w in _WHEELS:
+                names = _NAMES[w]
+                out[names[3]] = torque[w]
+                out[names[4]] = loads[w]
             out["ride_height_m"] = self.last.status.ride_height_m
             out["pitch_error_rad"] = self.last.status.pitch_error_rad
             out["roll_error_rad"] = self.last.status.roll_error_rad
         return out
+
+
+_WHEELS = tuple(Wheel)
+# Per wheel: the signal names of its wheel torque, α, β, leg torque and load, made once.
+_NAMES = {
+    w: (
+        f"wheel_torque_{int(w)}_nm",
+        f"alpha_{int(w)}_rad",
+        f"beta_{int(w)}_rad",
+        f"leg_torque_{int(w)}_nm",
+        f"load_{int(w)}_n",
+    )
+    for w in _WHEELS
+}

@@ -48,6 +48,8 @@ __all__ = [
     "wheel_torque_limit_nm",
 ]
 
+_WHEELS = tuple(Wheel)  # iterating the enum class itself costs a generator per loop
+
 # (rear, front) of each side.
 SIDES: dict[str, tuple[Wheel, Wheel]] = {
     "left": (Wheel.REAR_LEFT, Wheel.FRONT_LEFT),
@@ -134,23 +136,23 @@ def step(
     vehicle: VehicleParams,
     dt_s: float,
 ) -> tuple[TractionState, TractionOutputs]:
-    raw = {w: max(0.0, float(inputs.normal_load_n[w])) for w in Wheel}
+    raw = {w: max(0.0, float(inputs.normal_load_n[w])) for w in _WHEELS}
     if state.load_n is None:
         filtered = raw
     else:
         filtered = {
-            w: _lowpass(state.load_n[w], raw[w], params.load_time_constant_s, dt_s) for w in Wheel
+            w: _lowpass(state.load_n[w], raw[w], params.load_time_constant_s, dt_s) for w in _WHEELS
         }
     # The floor: a fraction of the static share, Σ N / 4 (the estimate keeps Σ N = weight).
-    floor_n = params.load_floor * sum(filtered.values()) / len(Wheel)
-    loads = {w: max(floor_n, filtered[w]) for w in Wheel}
+    floor_n = params.load_floor * sum(filtered.values()) / len(_WHEELS)
+    loads = {w: max(floor_n, filtered[w]) for w in _WHEELS}
     radius = vehicle.wheel.radius_m
     motor_limit = wheel_torque_limit_nm(params, vehicle)
     demand = {"left": inputs.side_torque.left_nm, "right": inputs.side_torque.right_nm}
     load_mode = params.mode == "load"
 
     # Slip from the last tick's measurements, against the torque's direction now.
-    slip: dict[Wheel, float | None] = {w: None for w in Wheel}
+    slip: dict[Wheel, float | None] = dict.fromkeys(_WHEELS)
     factor = dict(state.slip_factor)
     measurable = (
         inputs.wheel_spin_radps is not None
