@@ -132,6 +132,30 @@ def yaw_rate_pid_config(params: ControlParams, manoeuvre: Manoeuvre) -> PidConfi
     )
 
 
+class _PidConfigCache:
+    """The two loops' PIDs per manoeuvre for the parameter instance last seen: the same
+    configs every tick until a GCS edit replaces the instance (frozen: it never changes in
+    place). The instance and its configs are one entry, read once per call, so a caller
+    always gets the configs of the instance it passed."""
+
+    def __init__(self) -> None:
+        self._entry: tuple[object, dict[Manoeuvre, tuple[PidConfig, PidConfig]]] = (None, {})
+
+    def get(self, params: ControlParams, manoeuvre: Manoeuvre) -> tuple[PidConfig, PidConfig]:
+        entry = self._entry
+        if entry[0] is not params:
+            entry = (params, {})
+            self._entry = entry
+        configs = entry[1].get(manoeuvre)
+        if configs is None:
+            configs = (speed_pid_config(params, manoeuvre), yaw_rate_pid_config(params, manoeuvre))
+            entry[1][manoeuvre] = configs
+        return configs
+
+
+_PID_CONFIGS = _PidConfigCache()
+
+
 def _ramp(
     last_mps: float | None, target_mps: float, measured_mps: float, lim: LimitParams, dt_s: float
 ) -> tuple[float, bool]:
@@ -235,8 +259,7 @@ def step(
         lim.icr_margin_m,
     )
 
-    speed_cfg = speed_pid_config(params, inputs.manoeuvre)
-    yaw_cfg = yaw_rate_pid_config(params, inputs.manoeuvre)
+    speed_cfg, yaw_cfg = _PID_CONFIGS.get(params, inputs.manoeuvre)
     speed_state, yaw_state = state.speed, state.yaw_rate
     if state.manoeuvre is not None and inputs.manoeuvre is not state.manoeuvre:
         # Gain scheduling without a bump: the new gains continue from the last output.
