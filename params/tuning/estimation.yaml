@@ -18,10 +18,32 @@
 # (the filter's state) the rover pivoted on the goal chasing the estimate on two seeds, 41.4-44.8 s,
 # max roll 0.92-1.76 deg; at 0.5 s still on two; at 3 s (and the calibrated odometry scale) on
 # none: 40.4-41.8 s, max roll 0.43-0.49 deg.
+# Since then the final approach holds its heading within steer_freeze_radius, so the pivot on
+# the goal is gone at any lag; the lag still costs at the stop (the rover stops where the
+# output says the goal is): seeds 1-10, the output 0.27 m RMS from the truth at the stop, the
+# filter 0.23 m. Yet 1 s (seeds 1-9, compass on) ended 0.265 m RMS from the goal against 0.264
+# m at 3 s, with max roll 0.51-0.66 deg on 4 seeds; a lag shortened below 0.3 m/s (braking
+# into the stop) closed only after the stop (the braking lasts under 1 s) and rocked the
+# chassis after the pivot (roll 0.68 deg); the corrections along the heading (where the rover
+# stops) passed at 0.5 s, across it at 3 s, left seeds 1-7 0.257 m RMS from the goal against
+# 0.259 m, 4 of 7 within 0.30 m against 5. 3 s at every speed, in every direction, stays.
 # The odometry scale starts at its calibration (health.init_odometry_scale_error): on the
 # PyBullet sand the slip-corrected wheels read 13-16 % fast (k after 30 s, seeds 1-3); from 0
 # the filter needed 15-20 s of GPS velocity to learn it, the speed estimate 3-9 % high meanwhile
 # and the rover as much slower. Calibrate it on the soil: k after a straight of 30 s or more.
+# The heading noise (3 deg slow, 0.5 deg white) covers the simulator's compass (sensors.yaml
+# heading: 2 deg slow + 2 deg once per turn + 0.2 deg white; ArduPilot accepts a calibration
+# to a 16 mG fit, 4.7 deg at the ERC site's 195 mG horizontal field): test ratios below 0.25
+# through the pivot; seeds 1-10 ended 0.279 -> 0.283 m RMS from the goal with it on (7 of 10
+# within 0.30 m either way).
+# The start (start_horizontal_sigma_m 0.3): the rover sets off with 0.2-0.7 m of error (seed
+# 8: 0.51 m; its 1.57 m is the first fix, logged at alignment); standing 5 s longer helps the
+# goal little (offline, 60 runs: 0.244 -> 0.236 m RMS, σ at the stop unchanged), because the
+# start's average is forgotten by the goal, 18 m on (the heading and scale are learnt there).
+# What is possible (sitl_bridge/sensors/bound.py): an estimator knowing the motion exactly
+# would end 0.17 m RMS from the truth on the SITL runs' own fixes (seeds 1-10), 9 runs in 10
+# within 0.30 m; the filter 0.23 m at the stop, as offline (0.25 m against 0.18 m, 30 runs,
+# 8 in 10 within 0.30 m), where a filter told the offline streams' true noises does 0.227 m.
 process:
   gyro_noise: 0.002  # [1e-06, 1] rad/s/sqrt(Hz); yaw-rate noise: gyro noise plus tilt and vibration
   accel_noise: 0.05  # [1e-05, 10] m/s^2/sqrt(Hz); forward acceleration noise, unmodelled terms included
