@@ -38,7 +38,13 @@ here have no steady stream once the filter has converged (seed 2, from 30 s on: 
 ±6 cm and ±0.5°, zero on average), so the plain lag serves them. The price is paid while the
 filter still converges, the first ten seconds after the start: there the output trails the
 filter's corrections by up to 0.15 m, and over the whole run it is 0.35 m RMS from the truth
-where the filter is 0.31 m (seed 2); at the goal, where it counts, the two agree within 3 cm.
+where the filter is 0.31 m (seed 2). At the goal the rover stops where the output says the
+goal is, so what is still held back then stays in the final error: over seeds 1-10 the lag at
+the stop was 2-10 cm, the output 0.27 m RMS from the truth there and the filter 0.24 m; had the
+rover stopped on the filter's position it would have ended 0.25 m RMS from the goal instead of
+0.28 m (the same 7 runs in 10 within 0.30 m). A shorter lag (1 s), one shortened at low speed,
+or one kept only across the heading did not turn that into a smaller final error and rocked
+the chassis more (params/tuning/estimation.yaml records the runs).
 
 A position reset of the filter (a glitch accepted, `Estimator._reset_position`) is not a
 correction to smooth: as EKF3 moves its output states by a reset's delta at once, it reaches
