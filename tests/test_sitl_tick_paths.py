@@ -11,10 +11,13 @@
 from __future__ import annotations
 
 import contextlib
+import fcntl
 import os
 import random
 import select
 import struct
+import termios
+import time
 import tty
 
 import pytest
@@ -64,6 +67,19 @@ def _client(bus: RoboClawBus) -> int:
     return fd
 
 
+def _wait_until_waiting(bus: RoboClawBus, n: int) -> None:
+    """Until the `n` bytes just written wait whole at the bus's end: a pty hands bytes on
+    asynchronously, and a packet served in two halves would move it a serve later."""
+    deadline = time.monotonic() + 5.0
+    while time.monotonic() < deadline:
+        for fd in bus.fds():
+            waiting = struct.unpack("i", fcntl.ioctl(fd, termios.FIONREAD, b"\0\0\0\0"))[0]
+            if waiting >= n:
+                return
+        select.select(bus.fds(), [], [], 0.001)
+    raise AssertionError(f"{n} bytes written never arrived")
+
+
 def _channel_state(bus: RoboClawBus, units: dict[str, list[int]]) -> list[tuple[float, ...]]:
     out: list[tuple[float, ...]] = []
     for port, addresses in units.items():
@@ -90,8 +106,9 @@ def test_skipped_unit_ticks_change_nothing(seed: int) -> None:
         fds = [_client(lean), _client(full)]
         try:
             for bus, fd in zip((lean, full), fds, strict=True):
-                os.write(fd, write_frame(0x80, Cmd.SET_SERIAL_TIMEOUT, bytes((3,))))
-                assert select.select(bus.fds(), [], [], 5.0)[0]
+                frame = write_frame(0x80, Cmd.SET_SERIAL_TIMEOUT, bytes((3,)))
+                os.write(fd, frame)
+                _wait_until_waiting(bus, len(frame))
             t_s = 0.0
             for _ in range(400):
                 t_s += 0.02 if rng.random() < 0.3 else 0.0  # a tick, or another serve in one
@@ -109,8 +126,7 @@ def test_skipped_unit_ticks_change_nothing(seed: int) -> None:
                 for bus, fd in zip((lean, full), fds, strict=True):
                     if frame is not None:
                         os.write(fd, frame)
-                        # A pty hands bytes on asynchronously: serve once they are there.
-                        assert select.select(bus.fds(), [], [], 5.0)[0]
+                        _wait_until_waiting(bus, len(frame))
                     if speed is not None:
                         bus.set_feedback(WHEEL_2, 0, speed, 0.0)
                     bus.serve(t_s)
