@@ -197,8 +197,7 @@ class PyBulletPlant:
     def shaft_rates_radps(self) -> tuple[list[float], list[float]]:
         """Wheel spin and hip rates now, in `Wheel` order: what `truth()` reports, without
         building it (the motor model reads them every physics step; truth is read per tick)."""
-        js = self._joint_states
-        return list(self._spin_rate), [js[i][1] for i in range(4)]
+        return list(self._spin_rate), [js[1] for js in self._joint_states[:4]]
 
     @property
     def dt_s(self) -> float:
