@@ -166,14 +166,12 @@ class Allocation:
 
 
 def _warp_interval(
-    fixed: np.ndarray, warp: np.ndarray, lo: np.ndarray, hi: np.ndarray
+    fixed: Sequence[float], warp: Sequence[float], lo: Sequence[float], hi: Sequence[float]
 ) -> tuple[float, float] | None:
     """The warp amounts c with lo ≤ fixed + c·warp ≤ hi, or None."""
     c_lo, c_hi = -math.inf, math.inf
     eps = 1e-9
-    # Python floats: the same IEEE arithmetic as numpy's scalars, without their overhead.
-    rows = zip(fixed.tolist(), warp.tolist(), lo.tolist(), hi.tolist(), strict=True)
-    for x, wv, lo_i, hi_i in rows:
+    for x, wv, lo_i, hi_i in zip(fixed, warp, lo, hi, strict=True):
         if abs(wv) < 1e-12:
             if x < lo_i - eps or x > hi_i + eps:
                 return None
@@ -185,6 +183,11 @@ def _warp_interval(
     if c_lo > c_hi + eps:
         return None
     return c_lo, max(c_lo, c_hi)
+
+
+def _plus(x: list[float], s: float, d: list[float]) -> list[float]:
+    """x + s·d."""
+    return [x_i + s * d_i for x_i, d_i in zip(x, d, strict=True)]
 
 
 def _four(bound: float | np.ndarray) -> np.ndarray:
@@ -210,22 +213,32 @@ def allocate(
     """
     b_mat = eff.matrix
     pinv = np.linalg.pinv(b_mat) if eff.inverse is None else eff.inverse
-    warp = np.linalg.svd(b_mat)[2][-1] if eff.warp is None else eff.warp
-    out_lo = _four(output_lo)
-    out_hi = _four(output_hi)
+    warp_v = np.linalg.svd(b_mat)[2][-1] if eff.warp is None else eff.warp
+    out_lo = _four(output_lo).tolist()
+    out_hi = _four(output_hi).tolist()
+    # Python floats for the four outputs: the same IEEE arithmetic as numpy's, without its
+    # per-call cost on 4-vectors (bisection steps included).
+    offset, lever = eff.offset_nm.tolist(), eff.lever_m.tolist()
+    warp = warp_v.tolist()
     # lo ≤ offset − lever·x ≤ hi  →  x between (offset − hi) / lever and (offset − lo) / lever.
-    a = (eff.offset_nm - out_hi) / eff.lever_m
-    b = (eff.offset_nm - out_lo) / eff.lever_m
-    lo, hi = np.minimum(a, b), np.maximum(a, b)
+    lo, hi = [], []
+    for o, lv, o_lo, o_hi in zip(offset, lever, out_lo, out_hi, strict=True):
+        a, b = (o - o_hi) / lv, (o - o_lo) / lv
+        lo.append(min(a, b))
+        hi.append(max(a, b))
 
-    directions = [np.asarray(base_loads_n, dtype=float)] + [pinv @ v for v in levels]
-    fixed = np.zeros(4)
+    rows = pinv.tolist()  # 4×3
+    directions = [np.asarray(base_loads_n, dtype=float).tolist()] + [
+        [r[0] * v[0] + r[1] * v[1] + r[2] * v[2] for r in rows]
+        for v in (np.asarray(level, dtype=float).tolist() for level in levels)
+    ]
+    fixed = [0.0] * 4
     if _warp_interval(fixed, warp, lo, hi) is None:
         # Even the leg weight alone is beyond the limit: nothing can be allocated.
-        fixed = np.clip(fixed, lo, hi)
+        fixed = [min(max(x, lo_i), hi_i) for x, lo_i, hi_i in zip(fixed, lo, hi, strict=True)]
     scales: list[float] = []
     for d in directions:
-        if _warp_interval(fixed + d, warp, lo, hi) is not None:
+        if _warp_interval(_plus(fixed, 1.0, d), warp, lo, hi) is not None:
             s = 1.0
         elif _warp_interval(fixed, warp, lo, hi) is None:
             s = 0.0
@@ -233,28 +246,29 @@ def allocate(
             s_ok, s_bad = 0.0, 1.0
             for _ in range(_BISECTION_STEPS):
                 mid = 0.5 * (s_ok + s_bad)
-                if _warp_interval(fixed + mid * d, warp, lo, hi) is None:
+                if _warp_interval(_plus(fixed, mid, d), warp, lo, hi) is None:
                     s_bad = mid
                 else:
                     s_ok = mid
             s = s_ok
-        fixed = fixed + s * d
+        fixed = _plus(fixed, s, d)
         scales.append(s)
     interval = _warp_interval(fixed, warp, lo, hi)
-    c = 0.0 if interval is None else float(np.clip(0.0, interval[0], interval[1]))
-    loads = fixed + c * warp
-    torques = np.minimum(np.maximum(eff.torques_nm(loads), out_lo), out_hi)
-    span = 1e-6 * np.maximum(np.abs(out_hi - out_lo), 1e-9)
+    c = 0.0 if interval is None else min(max(0.0, interval[0]), interval[1])
+    loads = _plus(fixed, c, warp)
+    torques = [
+        min(max(o - lv * x, o_lo), o_hi)
+        for o, lv, x, o_lo, o_hi in zip(offset, lever, loads, out_lo, out_hi, strict=True)
+    ]
+    spans = [1e-6 * max(abs(o_hi - o_lo), 1e-9) for o_lo, o_hi in zip(out_lo, out_hi, strict=True)]
     saturated = tuple(
-        tq <= lo_i + sp or tq >= hi_i - sp
-        for tq, lo_i, hi_i, sp in zip(
-            torques.tolist(), out_lo.tolist(), out_hi.tolist(), span.tolist(), strict=True
-        )
+        tq <= o_lo + sp or tq >= o_hi - sp
+        for tq, o_lo, o_hi, sp in zip(torques, out_lo, out_hi, spans, strict=True)
     )
-    achieved = b_mat @ (loads - scales[0] * directions[0])
+    achieved = b_mat @ (np.array(loads) - scales[0] * np.array(directions[0]))
     return Allocation(
-        loads_n=loads,
-        torques_nm=torques,
+        loads_n=np.array(loads),
+        torques_nm=np.array(torques),
         scales=tuple(scales),
         achieved=achieved,
         saturated=saturated,
