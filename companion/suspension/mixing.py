@@ -108,13 +108,12 @@ def leg_effectiveness(
         # limits it.
         bounded = max(abs(slope), _MIN_SLOPE_M_PER_RAD)
         per_alpha.append(bounded if slope >= 0.0 else -bounded)
-    plate_t = np.array(plate).T
     return Effectiveness(
         matrix=_solve_normal_equations(plate),
         lever_m=np.array([-1.0 / v for v in per_alpha]),
         offset_nm=np.array([alpha_rad[w] for w in _WHEELS]),
-        inverse=plate_t.T,
-        warp=null_vector_3x4(plate_t),
+        inverse=np.array(plate),
+        warp=_null_vector(plate),  # Pᵀ's columns are P's rows
     )
 
 
@@ -142,18 +141,22 @@ def null_vector_3x4(m: np.ndarray) -> np.ndarray:
     """The unit vector w with m·w = 0 of a rank-3 3×4 matrix: w_j = (−1)^j det(m without
     column j), the cofactor expansion that makes each row's dot product a determinant with
     a repeated row."""
-    c = [(float(m[0, j]), float(m[1, j]), float(m[2, j])) for j in range(4)]
+    return _null_vector(list(zip(*m.tolist(), strict=True)))
+
+
+def _null_vector(columns: Sequence[Sequence[float]]) -> np.ndarray:
+    """`null_vector_3x4` of the matrix with these four columns (3-vectors), in floats."""
     w = []
     for j in range(4):
-        a, b, d = (c[k] for k in range(4) if k != j)
+        a, b, d = (columns[k] for k in range(4) if k != j)
         det = (
             a[0] * (b[1] * d[2] - b[2] * d[1])
             - b[0] * (a[1] * d[2] - a[2] * d[1])
             + d[0] * (a[1] * b[2] - a[2] * b[1])
         )
         w.append(-det if j % 2 else det)
-    v = np.array(w)
-    return v / np.linalg.norm(v)
+    norm = math.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2] + w[3] * w[3])
+    return np.array([w[0] / norm, w[1] / norm, w[2] / norm, w[3] / norm])
 
 
 @dataclass(frozen=True)
