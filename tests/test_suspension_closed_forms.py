@@ -15,7 +15,7 @@ import math
 import numpy as np
 import pytest
 
-from companion.frames import Euler
+from companion.frames import Euler, rotation_from_euler
 from companion.geometry import Wheel
 from companion.params import defaults, load_vehicle
 from companion.suspension import (
@@ -37,6 +37,7 @@ from companion.suspension.kinematics import (
 )
 from companion.suspension.loads import _kkt_solve, _skew
 from companion.suspension.mixing import Effectiveness, allocate, leg_effectiveness, null_vector_3x4
+from companion.wire_units import G_MPS2
 
 VEHICLE = load_vehicle()
 TOL = 1e-9  # what a change of float order may move, in the quantity's own unit
@@ -181,3 +182,13 @@ def test_step_uses_the_geometric_loads_it_would_compute_itself() -> None:
                 assert out.status.commanded_load_n[w] == pytest.approx(
                     static.normal_load_n[w], abs=TOL
                 )
+
+
+def test_specific_force_at_rest_is_the_rotated_gravity() -> None:
+    """Rᵀ·(0, 0, −g) in floats equals the matrix product on the frames module's rotation."""
+    rng = np.random.default_rng(11)
+    for _ in range(200):
+        attitude = Euler(*(float(a) for a in rng.uniform(-math.pi, math.pi, 3)))
+        expected = rotation_from_euler(attitude).T @ np.array([0.0, 0.0, -G_MPS2])
+        got = specific_force_at_rest_frd_mps2(attitude)
+        assert np.max(np.abs(np.array(got) - expected)) <= 1e-12

@@ -165,7 +165,7 @@ def step(
     else:
         s = np.array(specific_force_at_rest_frd_mps2(inputs.attitude))
 
-    loads, closure_n = _estimate(
+    loads, closure_n, hip_gravity = _estimate(
         vehicle,
         params.loads,
         LoadInputs(
@@ -203,7 +203,11 @@ def step(
         hx, hz = float(jac.hip_m[0]), float(jac.hip_m[2])
         px, pz = float(contacts[w][0]), float(contacts[w][2])
         ja0, ja2 = xs * (pz - hz), -xs * (px - hx)  # J_α at the contact
-        hip_g, _ = gravity_torques_nm(vehicle, jac, neg_s)
+        hip_g = (
+            hip_gravity[i]
+            if hip_gravity is not None
+            else gravity_torques_nm(vehicle, jac, neg_s)[0]
+        )
         drive_n = 0.0
         if ff_drive and inputs.wheel_torque_nm is not None:
             # What the contact can push back with (companion.suspension.loads): beyond it the

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from companion.frames import Euler, rotation_from_euler
+from companion.frames import Euler
 from companion.geometry import Wheel, knee_frd_m
 from companion.params.vehicle import VehicleParams
 from companion.wire_units import G_MPS2
@@ -240,10 +240,15 @@ def knee_spring_torque_nm(vehicle: VehicleParams, leg: LegState) -> float:
 
 
 def specific_force_at_rest_frd_mps2(attitude: Euler) -> Vec3:
-    """What an ideal accelerometer reads at rest: the support force per kg, in body FRD."""
-    r_ned_frd = rotation_from_euler(attitude)
-    s = r_ned_frd.T @ np.array([0.0, 0.0, -G_MPS2])
-    return (float(s[0]), float(s[1]), float(s[2]))
+    """What an ideal accelerometer reads at rest: the support force per kg, in body FRD.
+
+    Rᵀ·(0, 0, −g) with R = r_ned_frd (`companion.frames.rotation_from_euler`): −g times R's
+    bottom row (−sin θ, cos θ sin φ, cos θ cos φ), the products that matrix product forms
+    (its other terms are exact zeros)."""
+    cr, sr = math.cos(attitude.roll_rad), math.sin(attitude.roll_rad)
+    cp, sp = math.cos(attitude.pitch_rad), math.sin(attitude.pitch_rad)
+    g = -G_MPS2
+    return (-sp * g, cp * sr * g, cp * cr * g)
 
 
 @dataclass(frozen=True)

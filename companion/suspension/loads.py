@@ -206,9 +206,11 @@ def _estimate(
     params: LoadParams,
     inputs: LoadInputs,
     geometry: PoseGeometry | None,
-) -> tuple[LoadEstimate, np.ndarray]:
-    """The estimate, and the closure's normal loads (equal compliance, no measurement rows)
-    on the same specific force: what `geometric_loads` gives when that force is gravity's."""
+) -> tuple[LoadEstimate, np.ndarray, list[float] | None]:
+    """The estimate; the closure's normal loads (equal compliance, no measurement rows) on
+    the same specific force: what `geometric_loads` gives when that force is gravity's; and
+    the legs' own weight on their hips (`gravity_torques_nm`, Wheel order) when the
+    measurement rows needed it (else None), for the suspension core's feed-forward."""
     geo = pose_geometry(vehicle, inputs.legs) if geometry is None else geometry
     jacs = geo.jacobians
     n = geo.plane.normal_frd
@@ -261,12 +263,17 @@ def _estimate(
     use_wheels = params.use_wheel_torques and inputs.wheel_torque_nm is not None
     n0, n1, n2 = float(n[0]), float(n[1]), float(n[2])
     t0, t2 = float(t[0]), float(t[2])  # the tangent has no y component (t = n × ŷ)
+    neg_s = -s
     row_count = 0
+    hip_gravity: list[float] | None = None
     blocks: list[tuple[int, list[float], list[float]]] = []  # wheel, Σ r rᵀ (row-major), Σ r z
     for i, w in enumerate(_WHEELS) if (use_knees or use_hips or use_wheels) else ():
         leg = inputs.legs[w]
         jac = jacs[w]
-        hip_g, knee_g = gravity_torques_nm(vehicle, jac, -s)
+        hip_g, knee_g = gravity_torques_nm(vehicle, jac, neg_s)
+        if hip_gravity is None:
+            hip_gravity = []
+        hip_gravity.append(hip_g)
         # Compaction resistance R t = −ρ g (n·f) t, g the smoothed sign of the wheel's travel,
         # acting at the centre c: a joint row J(p)·f gains (J(c) − J(p))·t · R, and the spin
         # balance sees the shear f·t − R (module docstring).
@@ -352,7 +359,7 @@ def _estimate(
         ride_height_m=geo.plane.ride_height_m,
         measurement_rows=row_count,
     )
-    return estimate, closure_n
+    return estimate, closure_n, hip_gravity
 
 
 def geometric_loads(
