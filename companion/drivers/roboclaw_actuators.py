@@ -230,16 +230,26 @@ class RoboClawActuators:
         if not self._currents:
             self._currents = self._read_all(Cmd.READ_CURRENTS, 4)
         currents = self._currents
+        # Each unit's three replies decoded once, for both of its channels.
+        decoded = {
+            key: (
+                decode_encoders(encoders[key]),
+                decode_speeds(speeds[key]),
+                decode_currents(currents[key]),
+            )
+            for key in self._units
+        }
         out: dict[Actuator, MotorFeedback] = {}
         for actuator, slot in self._slots.items():
             i = 0 if slot.channel is Channel.M1 else 1
-            position = slot.direction * decode_encoders(encoders[slot.key])[i]
-            speed = slot.direction * decode_speeds(speeds[slot.key])[i]
+            unit_encoders, unit_speeds, unit_currents = decoded[slot.key]
+            position = slot.direction * unit_encoders[i]
+            speed = slot.direction * unit_speeds[i]
             out[actuator] = MotorFeedback(
                 t_s=t_s,
                 position_counts=position,
                 speed_counts_per_s=speed,
-                current_a=slot.direction * decode_currents(currents[slot.key])[i],
+                current_a=slot.direction * unit_currents[i],
                 angle_rad=encoder_angle_rad(slot.wiring, position, slot.counts_per_rad),
                 speed_radps=speed / slot.counts_per_rad,
             )
