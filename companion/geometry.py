@@ -33,21 +33,27 @@ class Wheel(IntEnum):
 
     @property
     def is_front(self) -> bool:
-        return self in (Wheel.FRONT_LEFT, Wheel.FRONT_RIGHT)
+        return _FRONT[self._value_]
 
     @property
     def is_left(self) -> bool:
-        return self in (Wheel.REAR_LEFT, Wheel.FRONT_LEFT)
+        return _LEFT[self._value_]
 
     @property
     def x_sign(self) -> float:
         """+1 for front legs (they reach forward), -1 for rear legs (mirrored)."""
-        return 1.0 if self.is_front else -1.0
+        return 1.0 if _FRONT[self._value_] else -1.0
 
     @property
     def y_sign(self) -> float:
         """-1 on the left (FRD y points right), +1 on the right."""
-        return -1.0 if self.is_left else 1.0
+        return -1.0 if _LEFT[self._value_] else 1.0
+
+
+# Indexed by the wheel's number (index 0 unused): the control loop asks these about 90 times a
+# tick, and a table lookup is several times cheaper than building and searching a tuple.
+_FRONT = (False, False, True, True, False)
+_LEFT = (False, True, True, False, False)
 
 
 def hip_frd_m(vehicle: VehicleParams, wheel: Wheel) -> tuple[float, float, float]:

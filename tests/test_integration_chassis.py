@@ -9,6 +9,7 @@ the backend has no leg motors.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import pytest
@@ -165,3 +166,31 @@ def test_missing_knee_readings_stand_the_suspension_down_and_say_so() -> None:
     out = p.step(_inputs(HOLD, 0.0, knees=False))
     assert out.faults == ("no leg sensors: suspension off",)
     assert all(d == 0.0 for d in _legs(dict(out.duties)).values())
+
+
+def test_without_wheel_encoders_the_duty_carries_the_commanded_spin() -> None:
+    """The autopilot-outputs backend reads no wheel: a pivot from rest must not be given the
+    duty of a wheel at rest (a few per cent, which stalls on sand) but that of the wheel speed
+    the pivot asks for, with the PIDs' torque on top (eq. 3.6 on the commanded v and ω)."""
+    p = _pipeline(legs=False)
+    behind = Goal(GoalKind.DRIVE, (-20.0, 0.0), (0.0, 0.0), 0.5, 0.5, True)  # facing north
+    at_rest = _inputs(behind, 0.0, knees=False)
+    no_encoders = dataclasses.replace(at_rest, feedback={})
+    out = p.step(no_encoders)
+    v, w = out.signals["cmd_v_mps"], out.signals["cmd_w_radps"]
+    assert abs(w) > 0.1  # a pivot
+    r, c = VEHICLE.wheel.radius_m, VEHICLE.half_track_m
+    motor = VEHICLE.wheel_motor
+    for wheel in Wheel:
+        spin = (v + c * w if wheel.is_left else v - c * w) / r
+        torque = out.signals[f"wheel_torque_{int(wheel)}_nm"]
+        duty = out.duties[Actuator.wheel_motor(wheel)]
+        assert duty == pytest.approx(duty_for_torque(motor, torque, spin, BATTERY_V), abs=1e-12)
+        assert abs(duty) > abs(duty_for_torque(motor, torque, 0.0, BATTERY_V)) + 0.05
+    # With encoders the duty takes the wheels' own spin (here at rest): unchanged behaviour.
+    p = _pipeline(legs=False)
+    out = p.step(at_rest)
+    for wheel in Wheel:
+        torque = out.signals[f"wheel_torque_{int(wheel)}_nm"]
+        duty = out.duties[Actuator.wheel_motor(wheel)]
+        assert duty == pytest.approx(duty_for_torque(motor, torque, 0.0, BATTERY_V), abs=1e-12)

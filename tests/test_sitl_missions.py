@@ -106,10 +106,10 @@ def _cases(tmp: Path) -> dict[str, list[str]]:
             "autopilot-outputs",
             *AO_ARDUPILOT,
         ],
+        # On PyBullet: with no wheel encoders the pivot on sand must still turn the rover.
         "thesis-px4-outputs": [
             str(THESIS),
             *yaw,
-            *planar,
             "--autopilot",
             "px4",
             "--actuators",

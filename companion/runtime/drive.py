@@ -130,7 +130,8 @@ class DrivePipeline:
         battery = inputs.battery_v if inputs.battery_v > 0.0 else self._battery_v
         if goal.kind is GoalKind.IDLE or not nav.valid:
             self._chassis.stopped()
-            _, leg_duties, faults = self._legs(inputs, battery, self._spin(inputs))
+            spin = self._spin(inputs, nav.forward_speed_mps, nav.yaw_rate_radps)
+            _, leg_duties, faults = self._legs(inputs, battery, spin)
             duties = self._zero()
             duties.update(leg_duties)
             return ControlOutput(duties, self._chassis.signals(), GCS_SIGNALS, faults=faults)
@@ -165,7 +166,7 @@ class DrivePipeline:
             ),
             inputs.dt_s,
         )
-        spin = self._spin(inputs)
+        spin = self._spin(inputs, nav.forward_speed_mps, nav.yaw_rate_radps)
         # Wheels first, on the last tick's load estimate (low-passed in traction anyway), so
         # the suspension's drive-force feed-forward sees the torques of this very tick: a
         # step of wheel torque is met by the legs in the same tick, not one late.
@@ -179,7 +180,14 @@ class DrivePipeline:
             inputs.dt_s,
         )
         _, leg_duties, faults = self._legs(inputs, battery, spin)
-        duties_by_wheel = wheel_duties(self._vehicle.wheel_motor, torque, spin, battery)
+        # The duty's back-EMF term needs each wheel's spin. With no encoder (the autopilot-
+        # outputs backend, a lost read) the body's motion is no measure of it: on sand a
+        # pivoting wheel slips at several times the rate the chassis turns, and a duty built
+        # on the chassis' rate stalls the pivot at a few per cent of torque. There the duty
+        # takes the spin of the motion asked for (the speed feed-forward of a throttle), and
+        # the PIDs' torque rides on it.
+        drive_spin = self._spin(inputs, m.speed_cmd_mps, m.yaw_rate_cmd_radps)
+        duties_by_wheel = wheel_duties(self._vehicle.wheel_motor, torque, drive_spin, battery)
         duties = self._zero()
         duties.update(leg_duties)
         for wheel, duty in duties_by_wheel.items():
@@ -205,12 +213,12 @@ class DrivePipeline:
             faults=faults,
         )
 
-    def _spin(self, inputs: ControlInputs) -> dict[Wheel, float]:
-        """Each wheel's spin: its encoder when there is one, else from v and ω (thesis eq. 3.6)."""
+    def _spin(self, inputs: ControlInputs, v: float, w: float) -> dict[Wheel, float]:
+        """Each wheel's spin: its encoder when there is one, else from the body's forward
+        speed `v` (m/s) and yaw rate `w` (rad/s) without slip (thesis eq. 3.6)."""
         spin: dict[Wheel, float] = {}
         r = self._vehicle.wheel.radius_m
         c = self._vehicle.half_track_m
-        v, w = inputs.nav.forward_speed_mps, inputs.nav.yaw_rate_radps
         for wheel, actuator in self._wheel_actuators:
             fb = inputs.feedback.get(actuator)
             if fb is not None and math.isfinite(fb.speed_radps):
