@@ -90,27 +90,6 @@ def test_auto_without_a_mission_is_refused() -> None:
     assert result == mav.MAV_RESULT_FAILED and ap.mode.role is Role.HOLD
 
 
-def test_set_servo_and_rc_override_drive_the_sides_only_when_armed() -> None:
-    ap = _autopilot(Flavour.ARDUPILOT)
-    ap.handle(_command(mav.MAV_CMD_DO_SET_SERVO, 1.0, 1750.0), Scheduler({}))
-    assert ap.outputs().left is None  # disarmed: outputs at trim
-    ap.arm()
-    ap.handle(_command(mav.MAV_CMD_DO_SET_SERVO, 1.0, 1750.0), Scheduler({}))
-    ap.handle(_command(mav.MAV_CMD_DO_SET_SERVO, 3.0, 1250.0), Scheduler({}))
-    assert (ap.outputs().left, ap.outputs().right) == (0.5, -0.5)
-    ap.set_mode(mode_for_role(Flavour.ARDUPILOT, Role.MANUAL))
-    override = _from(
-        mav.MAVLink_rc_channels_override_message(
-            1, 1, 1600, 65535, 1700, 65535, 65535, 65535, 65535, 65535
-        )
-    )
-    ap.handle(override, Scheduler({}))
-    out = ap.outputs()
-    assert out.left == pytest.approx(0.6) and out.right == pytest.approx(0.2)
-    ap.update(3.5, ap.health)  # RC_OVERRIDE_TIME 3 s of simulated time
-    assert ap.rc_override_us == {}
-
-
 def test_px4_set_actuator_leaves_nan_channels_alone() -> None:
     ap = _autopilot(Flavour.PX4)
     ap.arm()

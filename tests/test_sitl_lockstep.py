@@ -4,6 +4,8 @@ documented protocol (sitl_bridge/README.md): it answers LS_TICK k with LS_DONE k
 from __future__ import annotations
 
 import os
+import re
+import shutil
 import socket
 import subprocess
 import sys
@@ -82,11 +84,27 @@ def _fields(msg: object) -> tuple[object, ...]:
     return tuple(sorted((k, repr(v)) for k, v in d.items()))
 
 
-def lockstep_run(seed: int, ticks: int = 100) -> list[tuple[object, ...]]:
+def _passthrough_params(target: Path) -> Path:
+    """The tree's parameters with the ArduPilot outputs 1 and 3 passing RC input 1 and 3
+    through (RCIN1/RCIN3) and SYSID_MYGCS = 1, as the runner sets up the autopilot-outputs
+    backend's RC override method."""
+    shutil.copytree(REPO / "params", target)
+    bridge_yaml = target / "sim" / "bridge.yaml"
+    text = bridge_yaml.read_text()
+    for key, value in (("left_function", 51), ("right_function", 53), ("gcs_sysid", 1)):
+        text, count = re.subn(rf"(?m)^(  {key}:) \d+", rf"\g<1> {value}", text)
+        assert count == 1, key
+    bridge_yaml.write_text(text)
+    return target
+
+
+def lockstep_run(seed: int, params_dir: Path, ticks: int = 100) -> list[tuple[object, ...]]:
     """Run `ticks` lockstep ticks as the companion; drive the wheels from tick 10 with the
-    autopilot-outputs backend (arm, DO_SET_SERVO). Returns every autopilot message, in order."""
+    autopilot-outputs backend (arm, RC override of the RCIN1/RCIN3 outputs). Returns every
+    autopilot message, in order."""
     seen: list[tuple[object, ...]] = []
-    with bridge("--seed", str(seed), "--duration", str(ticks / 50.0)) as (companion, _, process):
+    args = ("--seed", str(seed), "--duration", str(ticks / 50.0), "--params-dir", str(params_dir))
+    with bridge(*args) as (companion, _, process):
         last_k = 0
         deadline = time.monotonic() + 60
         while last_k < ticks and time.monotonic() < deadline:
@@ -110,10 +128,9 @@ def lockstep_run(seed: int, ticks: int = 100) -> list[tuple[object, ...]]:
                     companion.mav.command_long_send(
                         1, 1, R.MAV_CMD_COMPONENT_ARM_DISARM, 0, 1, 21196, 0, 0, 0, 0, 0
                     )
-                    for channel, pwm in ((1, 1800), (3, 1700)):
-                        companion.mav.command_long_send(
-                            1, 1, R.MAV_CMD_DO_SET_SERVO, 0, channel, pwm, 0, 0, 0, 0, 0
-                        )
+                    companion.mav.rc_channels_override_send(
+                        1, 1, 1800, 65535, 1700, 65535, 65535, 65535, 65535, 65535
+                    )
                 done(companion, msg)
             elif hasattr(msg, "time_boot_ms"):
                 assert msg.time_boot_ms <= (last_k + 1) * 20  # simulated time, never ahead
@@ -121,21 +138,22 @@ def lockstep_run(seed: int, ticks: int = 100) -> list[tuple[object, ...]]:
     return seen
 
 
-def test_two_lockstep_runs_with_the_same_seed_give_identical_telemetry() -> None:
-    first = lockstep_run(seed=11)
-    second = lockstep_run(seed=11)
-    other = lockstep_run(seed=12)
+def test_two_lockstep_runs_with_the_same_seed_give_identical_telemetry(tmp_path: Path) -> None:
+    params = _passthrough_params(tmp_path / "params")
+    first = lockstep_run(seed=11, params_dir=params)
+    second = lockstep_run(seed=11, params_dir=params)
+    other = lockstep_run(seed=12, params_dir=params)
     assert len(first) > 350  # about 200 messages per simulated second
     assert first == second
     gps = [m for m in first if ("mavpackettype", "'GPS_RAW_INT'") in m]
     assert gps != [m for m in other if ("mavpackettype", "'GPS_RAW_INT'") in m]
-    # The rover moved under the DO_SET_SERVO throttles: GLOBAL_POSITION_INT changed.
+    # The rover moved under the passed-through throttles: GLOBAL_POSITION_INT changed.
     positions = [dict(m) for m in first if ("mavpackettype", "'GLOBAL_POSITION_INT'") in m]
     assert (
         positions[0]["lat"] != positions[-1]["lat"] or positions[0]["lon"] != positions[-1]["lon"]
     )
     acks = [dict(m) for m in first if ("mavpackettype", "'COMMAND_ACK'") in m]
-    assert [a["result"] for a in acks] == ["0", "0", "0"]
+    assert [a["result"] for a in acks] == ["0"]  # the arming; RC override has no answer
 
 
 def test_while_lockstep_waits_ls_tick_is_repeated_gcs_heartbeats_go_on_then_real_time() -> None:

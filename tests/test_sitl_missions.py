@@ -50,10 +50,9 @@ HOME = (50.8660, 20.6280, 260.0)  # the bridge's default home (sitl_bridge.bridg
 M_PER_DEG_LAT = 111_250.0  # at 50.9 deg N
 M_PER_DEG_LON = M_PER_DEG_LAT * math.cos(math.radians(HOME[0]))
 PARALLEL = 3  # runs at a time on two cores
-# The ArduPilot flavour drives side throttles only through DO_SET_SERVO in AUTO (RC override
-# moves the motors in MANUAL alone, as on the real firmware): the autopilot-outputs runs on it
-# select that method.
-AO_ARDUPILOT = ["--param", "tuning/companion.yaml:autopilot_outputs.method=do_set_servo"]
+# The autopilot-outputs backend's other ArduPilot method (the default is RC override of RCINn
+# outputs): DO_SET_SERVO on outputs with no function, which the runner configures.
+DO_SET_SERVO = ["--param", "tuning/companion.yaml:autopilot_outputs.method=do_set_servo"]
 
 
 def _waypoints(path: Path, points_ne_m: list[tuple[float, float]], rtl: bool = False) -> Path:
@@ -104,7 +103,16 @@ def _cases(tmp: Path) -> dict[str, list[str]]:
             *planar,
             "--actuators",
             "autopilot-outputs",
-            *AO_ARDUPILOT,
+        ],
+        "thesis-ardupilot-outputs-do-set-servo": [
+            str(THESIS),
+            *yaw,
+            *planar,
+            "--actuators",
+            "autopilot-outputs",
+            *DO_SET_SERVO,
+            "--max-sim-time",
+            "12",
         ],
         # On PyBullet: with no wheel encoders the pivot on sand must still turn the rover.
         "thesis-px4-outputs": [
@@ -221,6 +229,30 @@ def test_thesis_scenario_other_flavours_and_backends(runs: dict[str, Case], name
     r = _done(runs[name])
     assert r["final_error_m"] < 1.5, r
     assert r["path_length_m"] > 17.0
+
+
+def _bridge_outputs(case: Case) -> dict[str, int]:
+    from sitl_bridge.mavlink.config import BridgeParams
+
+    outputs = load_named("sim/bridge.yaml", BridgeParams, case.run_dir / "params").outputs
+    return {k: getattr(outputs, k) for k in ("left_function", "right_function", "gcs_sysid")}
+
+
+def test_thesis_ardupilot_outputs_wired_as_rc_passthrough(runs: dict[str, Case]) -> None:
+    """The default method: the runner set SERVO1/3_FUNCTION to RCIN1/RCIN3 and SYSID_MYGCS to
+    the companion's system id, as on the real Cube; no DO_SET_SERVO was refused."""
+    case = runs["thesis-ardupilot-outputs"]
+    assert _bridge_outputs(case) == {"left_function": 51, "right_function": 53, "gcs_sysid": 1}
+    assert not case.texts("already in use")
+
+
+def test_thesis_ardupilot_outputs_do_set_servo_short_run(runs: dict[str, Case]) -> None:
+    """DO_SET_SERVO on function-0 outputs still drives the rover (cut at 12 s of sim time)."""
+    case = runs["thesis-ardupilot-outputs-do-set-servo"]
+    assert _bridge_outputs(case) == {"left_function": 0, "right_function": 0, "gcs_sysid": 255}
+    assert not case.texts("already in use"), case.report.get("statustexts")
+    assert case.report, case.output[-3000:]
+    assert case.report["path_length_m"] > 1.0, case.report
 
 
 def test_rover1_speed_change_clamped_with_a_warning(runs: dict[str, Case]) -> None:

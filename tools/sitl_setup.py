@@ -45,6 +45,9 @@ __all__ = [
 ]
 
 
+RCIN_BASE = 50  # ArduPilot SERVOn_FUNCTION 50 + n: RCINn, RC input n passed through
+
+
 def _reply_timeout_max_s() -> float:
     """The wiring schema's own upper bound on a reply timeout."""
     spec = specs(LinkParams)["reply_timeout_s"]
@@ -123,7 +126,37 @@ def prepare_params(opts: RunOptions, target: Path) -> tuple[SimParams, Path | No
         _lockstep_reply_timeout(target)
     for text in opts.overrides:
         _override(target, text)
+    _wire_autopilot_outputs(opts, target)
     return load_named("sim/sim.yaml", SimParams, target), heightfield
+
+
+def _wire_autopilot_outputs(opts: RunOptions, target: Path) -> None:
+    """`--actuators autopilot-outputs` on ArduPilot: the emulated RoboClaws' RC inputs wired to
+    the companion's `left_servo`/`right_servo` outputs, and the autopilot set up for its method
+    as a user sets the Cube up in Mission Planner. `rc_override`: SERVOn_FUNCTION = 50 + n
+    (RCINn) on both, and SYSID_MYGCS = the companion's system id (ArduPilot takes RC override
+    only from SYSID_MYGCS); `do_set_servo`: function 0 on both (DO_SET_SERVO is refused on an
+    output with a function). A run that sets `sim/bridge.yaml:outputs.*` itself keeps it."""
+    if opts.actuators != "autopilot-outputs" or opts.autopilot != "ardupilot":
+        return
+    if any(text.startswith("sim/bridge.yaml:outputs.") for text in opts.overrides):
+        return
+    companion = load_named("tuning/companion.yaml", CompanionParams, target)
+    ao = companion.autopilot_outputs
+    rc = ao.method == "rc_override"
+    bridge = load_named("sim/bridge.yaml", BridgeParams, target)
+    outputs = dataclasses.replace(
+        bridge.outputs,
+        left_output=ao.left_servo,
+        right_output=ao.right_servo,
+        left_function=RCIN_BASE + ao.left_servo if rc else 0,
+        right_function=RCIN_BASE + ao.right_servo if rc else 0,
+        gcs_sysid=companion.link.autopilot_sysid if rc else bridge.outputs.gcs_sysid,
+    )
+    (target / "sim" / "bridge.yaml").write_text(
+        render_yaml(dataclasses.replace(bridge, outputs=outputs))
+    )
+    load_named("sim/bridge.yaml", BridgeParams, target)  # checked as the bridge will read it
 
 
 def _lockstep_reply_timeout(target: Path) -> None:

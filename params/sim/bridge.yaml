@@ -3,6 +3,9 @@
 # Rates are per link (GCS and companion), changeable at run time by MAV_CMD_SET_MESSAGE_INTERVAL.
 # Mission timing as the firmware does it (ArduPilot MissionItemProtocol.cpp, PX4
 # mavlink_mission.h); capacities about a Cube's (ArduPilot: ~700 items in its storage).
+# Outputs (ArduPilot flavour): which outputs the RoboClaws' RC inputs are wired to, their
+# SERVOn_FUNCTION and SYSID_MYGCS at boot; the standard skid-steer rover here (73/74), which
+# tools/sitl_mission.py rewires for --actuators autopilot-outputs (sitl_bridge/README.md).
 telemetry:
   heartbeat_hz: 1.0  # [0, 50] Hz; HEARTBEAT (MAVLink: 1 Hz)
   sys_status_hz: 1.0  # [0, 50] Hz; SYS_STATUS
@@ -36,3 +39,9 @@ clock:
   lockstep_retry_s: 0.05  # [0.001, 10] s; wall time between copies of LS_TICK while LS_DONE is awaited (a lost one costs this)
   heartbeat_wall_period_s: 1.0  # [0.1, 10] s; HEARTBEAT period in wall time while lockstep waits
   start_unix_time_s: 1790000000.0  # [0, 4e+09] s; UNIX time at simulated t = 0 (SYSTEM_TIME)
+outputs:
+  left_output: 1  # [1, 16]; output wired to the left wheels' RC input
+  right_output: 3  # [1, 16]; output wired to the right wheels' RC input
+  left_function: 73  # [0, 200]; its SERVOn_FUNCTION at boot: 73 ThrottleLeft, 50 + n RCINn, 0 none
+  right_function: 74  # [0, 200]; its SERVOn_FUNCTION at boot: 74 ThrottleRight, 50 + n RCINn, 0 none
+  gcs_sysid: 255  # [1, 255]; SYSID_MYGCS at boot

@@ -56,10 +56,11 @@ class ParamSpec:
 
 
 # ArduPilot Rover 4.5 (Rover/Parameters.cpp, SRV_Channel, RC_Channels): the failsafe and the
-# skid-steer outputs (SERVO1 = ThrottleLeft 73, SERVO3 = ThrottleRight 74).
+# outputs' functions (skid-steer: SERVO1 = ThrottleLeft 73, SERVO3 = ThrottleRight 74; the
+# bridge's `outputs` section may boot others, as a parameter file loaded on the Cube would).
 _ARDUPILOT = (
     ParamSpec("SYSID_THISMAV", _INT16, 1, 1, 255, "MAVLink system id"),
-    ParamSpec("SYSID_MYGCS", _INT16, 255, 1, 255, "GCS system id that counts for the failsafe"),
+    ParamSpec("SYSID_MYGCS", _INT16, 255, 1, 255, "GCS system id: failsafe, RC_CHANNELS_OVERRIDE"),
     ParamSpec("FS_ACTION", _INT8, 2, 0, 6, "failsafe action: 0 none, 1 RTL, 2 Hold, ..."),
     ParamSpec("FS_TIMEOUT", _REAL32, 1.5, 1.0, 100.0, "failsafe timeout, s"),
     ParamSpec("FS_GCS_ENABLE", _INT8, 0, 0, 2, "GCS heartbeat loss failsafe: 0 off, 1 on"),
@@ -69,9 +70,20 @@ _ARDUPILOT = (
     ParamSpec("WP_SPEED", _REAL32, 2.0, 0.0, 100.0, "waypoint speed, m/s"),
     ParamSpec("WP_PIVOT_ANGLE", _INT16, 60, 0, 360, "pivot turn angle, deg"),
     ParamSpec("WP_PIVOT_RATE", _INT16, 60, 0, 360, "pivot turn rate, deg/s"),
-    ParamSpec("RC_OVERRIDE_TIME", _REAL32, 3.0, -1.0, 120.0, "RC override timeout, s"),
-    ParamSpec("SERVO1_FUNCTION", _INT16, 73, -1, 200, "output 1 function (73 ThrottleLeft)"),
-    ParamSpec("SERVO3_FUNCTION", _INT16, 74, -1, 200, "output 3 function (74 ThrottleRight)"),
+    ParamSpec(
+        "RC_OVERRIDE_TIME", _REAL32, 3.0, -1.0, 120.0, "RC override timeout, s (-1 none, 0 off)"
+    ),
+    *(
+        ParamSpec(
+            f"SERVO{n}_FUNCTION",
+            _INT16,
+            {1: 73, 3: 74}.get(n, 0),
+            -1,
+            200,
+            f"output {n} function: 0 none, 50 + n RCINn, 73 ThrottleLeft, 74 ThrottleRight",
+        )
+        for n in range(1, 17)
+    ),
     ParamSpec("SERVO1_MIN", _INT16, 1000, 500, 2200, "output 1 minimum PWM, us"),
     ParamSpec("SERVO1_TRIM", _INT16, 1500, 500, 2200, "output 1 trim PWM, us"),
     ParamSpec("SERVO1_MAX", _INT16, 2000, 500, 2200, "output 1 maximum PWM, us"),

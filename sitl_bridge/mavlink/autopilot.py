@@ -17,6 +17,7 @@ from pymavlink.dialects.v20 import common as mav
 from companion.clock import Clock
 from companion.frames import GeoPoint
 from sitl_bridge.mavlink import commands
+from sitl_bridge.mavlink import servo_outputs as so
 from sitl_bridge.mavlink.ap_params import ParamServer
 from sitl_bridge.mavlink.config import BridgeParams
 from sitl_bridge.mavlink.mission import FENCE, MISSION, RALLY, MissionServer, MissionTiming, Reply
@@ -50,8 +51,8 @@ _MISSION_MESSAGES = frozenset(
 )
 _PARAM_MESSAGES = frozenset({"PARAM_REQUEST_LIST", "PARAM_REQUEST_READ", "PARAM_SET"})
 NEUTRAL_PWM_US = 1500
-THROTTLE_LEFT = 73  # ArduPilot SRV_Channel::k_throttleLeft
-THROTTLE_RIGHT = 74  # ArduPilot SRV_Channel::k_throttleRight
+RC_IGNORE = 65535  # RC_CHANNELS_OVERRIDE: leave this channel as it is
+RC_RELEASE_HIGH = 65534  # channels 9-18: give the channel back to the receiver
 
 
 @dataclass(frozen=True)
@@ -94,15 +95,17 @@ class Autopilot:
             RALLY: m.rally_capacity,
         }
         self.missions = MissionServer(capacity, timing, link_clock, flavour)
-        self.params = ParamServer(flavour)
+        self.params = ParamServer(flavour, so.boot_params(params.outputs) if ap else {})
+        self._wheel_outputs = (params.outputs.left_output, params.outputs.right_output)
         self.armed = False
         self.mode: Mode = mode_for_role(flavour, Role.HOLD)
         self.mission_running = False
         self.guided_target: GeoPoint | None = None
-        self.servo_pwm_us = [0] * 16  # 0 = output not driven
+        self.servo_pwm_us = [0] * so.OUTPUTS  # ArduPilot DO_SET_SERVO values, 0 = none
+        self._servo_rc_in_us = [0] * so.OUTPUTS  # the passthrough's RC input when set
         self.actuator: list[float | None] = [None] * 6  # PX4 DO_SET_ACTUATOR set 1
-        self.rc_override_us: dict[int, int] = {}  # channel (1-based) -> PWM
-        self._rc_override_t_s: float | None = None
+        self.rc_override_us: dict[int, int] = {}  # channel (1-based) -> PWM, live overrides
+        self._rc_override_t_s: dict[int, float] = {}  # channel -> when last set (simulated)
         self.health = SensorHealth(0, 1.0)
         self.now_s = 0.0  # simulated time, set by the bridge each tick
         self._last_gcs_heartbeat_s: float | None = None
@@ -134,44 +137,66 @@ class Autopilot:
         )
 
     def output_pwm_us(self) -> list[int]:
-        """PWM on the 16 outputs: trim when disarmed (ArduPilot outputs trim), else as driven."""
-        if not self.armed:
-            return [NEUTRAL_PWM_US if i in (0, 2) else 0 for i in range(16)]
-        out = list(self.servo_pwm_us)
-        outputs = self.outputs()
-        left, right = outputs.left, outputs.right
-        for i, value in ((0, left), (2, right)):
-            if value is not None:
-                out[i] = round(NEUTRAL_PWM_US + 500.0 * value)
-        return out
+        """PWM on the 16 outputs (0 = no pulse). ArduPilot: each as its SERVOn_FUNCTION says
+        (servo_outputs.py); PX4: trim when disarmed, else the actuator set on outputs 1 and 3."""
+        if self.flavour is Flavour.PX4:
+            if not self.armed:
+                return [NEUTRAL_PWM_US if i in (0, 2) else 0 for i in range(so.OUTPUTS)]
+            out = [0] * so.OUTPUTS
+            for i, value in ((0, self.actuator[0]), (2, self.actuator[1])):
+                if value is not None:
+                    out[i] = round(NEUTRAL_PWM_US + 500.0 * value)
+            return out
+        mixed = so.mixer_pwm(self.rc_override_us) if self.mode.role is Role.MANUAL else None
+        return [
+            so.output_pwm(n, self.function(n), self.armed, mixed, self.rc_override_us, servo)
+            for n, servo in zip(range(1, so.OUTPUTS + 1), self._servo_states(), strict=True)
+        ]
+
+    def function(self, output: int) -> int:
+        """SERVOn_FUNCTION of an ArduPilot output (1-based)."""
+        return int(self.params.get(f"SERVO{output}_FUNCTION"))
+
+    def _servo_states(self) -> list[so.ServoState | None]:
+        return [
+            so.ServoState(pwm, rc_in) if pwm else None
+            for pwm, rc_in in zip(self.servo_pwm_us, self._servo_rc_in_us, strict=True)
+        ]
 
     def outputs(self) -> Outputs:
-        """Side throttles when the autopilot drives the wheels (autopilot-outputs backend)."""
-        if not self.armed:
-            return Outputs(None, None)
+        """Side throttles the wheels get from the autopilot (autopilot-outputs backend), or None
+        for a side it does not drive. ArduPilot: the PWM of the outputs wired to the RoboClaws'
+        RC inputs (`outputs.left_output`/`right_output`), read as the RoboClaw reads it,
+        throttle = (PWM − 1500)/500; a throttle output of the rover's mixer counts only while
+        armed (disarmed it holds trim and the companion's own drives are not overridden).
+        PX4: DO_SET_ACTUATOR 1 and 2 while armed."""
         if self.flavour is Flavour.PX4:
+            if not self.armed:
+                return Outputs(None, None)
             return Outputs(self.actuator[0], self.actuator[1])
-        if self.mode.role is Role.MANUAL and self.rc_override_us:
-            # Skid-steer mix of RC1 steering and RC3 throttle (AR_MotorsUGV), clipped.
-            steer = (self.rc_override_us.get(1, NEUTRAL_PWM_US) - NEUTRAL_PWM_US) / 500.0
-            throttle = (self.rc_override_us.get(3, NEUTRAL_PWM_US) - NEUTRAL_PWM_US) / 500.0
-            clip = lambda v: max(-1.0, min(1.0, v))  # noqa: E731
-            return Outputs(clip(throttle + steer), clip(throttle - steer))
-        return Outputs(self._servo_throttle(THROTTLE_LEFT), self._servo_throttle(THROTTLE_RIGHT))
+        pwm = self.output_pwm_us()
+        sides: list[float | None] = []
+        for output in self._wheel_outputs:
+            value = pwm[output - 1]
+            mixer = self.function(output) in (so.THROTTLE_LEFT, so.THROTTLE_RIGHT)
+            if value == 0 or (mixer and not self.armed):
+                sides.append(None)
+            else:
+                sides.append(max(-1.0, min(1.0, (value - NEUTRAL_PWM_US) / 500.0)))
+        return Outputs(sides[0], sides[1])
 
-    def _servo_throttle(self, function: int) -> float | None:
-        for channel in range(1, 17):
-            name = f"SERVO{channel}_FUNCTION"
-            try:
-                if int(self.params.get(name)) != function:
-                    continue
-            except KeyError:
-                continue
-            pwm = self.servo_pwm_us[channel - 1]
-            if pwm == 0:
-                return None
-            return max(-1.0, min(1.0, (pwm - NEUTRAL_PWM_US) / 500.0))
-        return None
+    def set_servo(self, output: int, pwm_us: int) -> bool:
+        """MAV_CMD_DO_SET_SERVO on an ArduPilot output: False (and nothing set) when its
+        function is one the firmware refuses (AP_ServoRelayEvents::do_set_servo)."""
+        function = self.function(output)
+        if not so.set_servo_allowed(function):
+            return False
+        self.servo_pwm_us[output - 1] = pwm_us
+        channel = so.passthrough_channel(function, output)
+        self._servo_rc_in_us[output - 1] = (
+            self.rc_override_us.get(channel, 0) if channel is not None else 0
+        )
+        return True
 
     # --- message handling -----------------------------------------------------------------------
 
@@ -236,14 +261,20 @@ class Autopilot:
         return [Reply(mav.MAVLink_mission_current_message(seq, total, 0, 0))]
 
     def _rc_override(self, msg: mav.MAVLink_message) -> None:
-        for ch in range(1, 9):
-            value = getattr(msg, f"chan{ch}_raw")
-            if value == 0 or value == 65535:  # 0: release (MAVLink 2), UINT16_MAX: ignore
-                if value == 0:
-                    self.rc_override_us.pop(ch, None)
-                continue
-            self.rc_override_us[ch] = value
-        self._rc_override_t_s = self.now_s
+        """GCS_MAVLINK::handle_rc_channels_override: only from SYSID_MYGCS; channels 1-8:
+        UINT16_MAX leaves a channel, 0 releases it; channels 9-18: 0 and UINT16_MAX leave it,
+        UINT16_MAX − 1 releases it. Each channel's timeout runs from its own last value."""
+        if msg.get_srcSystem() != int(self.params.get("SYSID_MYGCS")):
+            return  # "Only accept control from our gcs"
+        for ch in range(1, 19):
+            value = getattr(msg, f"chan{ch}_raw", RC_IGNORE)
+            release = RC_RELEASE_HIGH if ch > 8 else 0
+            if value == release:
+                self.rc_override_us.pop(ch, None)
+                self._rc_override_t_s.pop(ch, None)
+            elif value not in (0, RC_IGNORE):
+                self.rc_override_us[ch] = value
+                self._rc_override_t_s[ch] = self.now_s
 
     # --- periodic work --------------------------------------------------------------------------
 
@@ -252,16 +283,22 @@ class Autopilot:
         self.now_s = now_s
         self.health = health
         out = self.missions.update()
-        timeout_s = self.params.get("RC_OVERRIDE_TIME") if self.flavour is Flavour.ARDUPILOT else 0
-        if (
-            self._rc_override_t_s is not None
-            and timeout_s > 0
-            and now_s - self._rc_override_t_s > timeout_s
-        ):
-            self.rc_override_us.clear()
-            self._rc_override_t_s = None
+        if self.flavour is Flavour.ARDUPILOT:
+            self._expire_rc_overrides(now_s)
         out.extend(self._check_gcs_failsafe())
         return out
+
+    def _expire_rc_overrides(self, now_s: float) -> None:
+        timeout_s = self.params.get("RC_OVERRIDE_TIME")
+        for ch, t_s in list(self._rc_override_t_s.items()):
+            if not so.override_active(t_s, now_s, timeout_s):
+                del self.rc_override_us[ch], self._rc_override_t_s[ch]
+        # A DO_SET_SERVO value on a passthrough output lasts until its RC input moves.
+        for output in range(1, so.OUTPUTS + 1):
+            channel = so.passthrough_channel(self.function(output), output)
+            rc_in = self.rc_override_us.get(channel, 0) if channel is not None else 0
+            if channel is not None and rc_in != self._servo_rc_in_us[output - 1]:
+                self.servo_pwm_us[output - 1] = 0
 
     def _check_gcs_failsafe(self) -> list[Reply]:
         """GCS heartbeat lost while armed: ArduPilot FS_GCS_ENABLE/FS_TIMEOUT/FS_ACTION,
@@ -343,9 +380,10 @@ class Autopilot:
         self.clear_outputs()
 
     def clear_outputs(self) -> None:
-        self.servo_pwm_us = [0] * 16
+        """Disarm or failsafe: PX4's actuator set goes to its disarmed values. ArduPilot keeps
+        its DO_SET_SERVO values and RC overrides (its throttle outputs go to trim when
+        disarmed, its passthrough outputs pass on; an override ends with RC_OVERRIDE_TIME)."""
         self.actuator = [None] * 6
-        self.rc_override_us.clear()
 
     def text(self, severity: int, text: str) -> Reply:
         return Reply(mav.MAVLink_statustext_message(severity, text[:50].encode(), 0, 0))

@@ -208,12 +208,19 @@ def _get_interval(ap: Autopilot, msg: mav.MAVLink_message, sch: Scheduler) -> li
 
 
 def _set_servo(ap: Autopilot, msg: mav.MAVLink_message, sch: Scheduler) -> list[Reply]:
+    """GCS_MAVLINK::handle_servorelay_message: MAV_RESULT_FAILED unless
+    AP_ServoRelayEvents::do_set_servo takes it (an output that exists, with no function, an RC
+    passthrough or one of a few aux functions; else "Channel n is already in use")."""
     channel, pwm = _int(msg.param1), _int(msg.param2)
     if ap.flavour is not Flavour.ARDUPILOT:
         return [_ack(msg, msg.command, mav.MAV_RESULT_UNSUPPORTED)]
-    if not 1 <= channel <= 16 or not 0 <= pwm <= 3000:
+    if not 1 <= channel <= 16:
+        return [_ack(msg, msg.command, mav.MAV_RESULT_FAILED)]
+    if not 0 <= pwm <= 3000:
         return [_ack(msg, msg.command, mav.MAV_RESULT_DENIED)]
-    ap.servo_pwm_us[channel - 1] = pwm
+    if not ap.set_servo(channel, pwm):
+        text = f"ServoRelayEvent: Channel {channel} is already in use"
+        return [ap.text(mav.MAV_SEVERITY_INFO, text), _ack(msg, msg.command, mav.MAV_RESULT_FAILED)]
     return [_ack(msg, msg.command, mav.MAV_RESULT_ACCEPTED)]
 
 

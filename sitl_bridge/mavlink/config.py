@@ -6,7 +6,13 @@ from dataclasses import dataclass
 
 from companion.params.schema import ParamError, integer, number, section
 
-__all__ = ["BridgeParams", "ClockParams", "MissionParams", "TelemetryRates"]
+__all__ = [
+    "ArduPilotOutputParams",
+    "BridgeParams",
+    "ClockParams",
+    "MissionParams",
+    "TelemetryRates",
+]
 
 
 @dataclass(frozen=True)
@@ -75,10 +81,33 @@ class ClockParams:
 
 
 @dataclass(frozen=True)
+class ArduPilotOutputParams:
+    """The ArduPilot flavour's wheel outputs: which outputs the RoboClaws' RC inputs are wired
+    to (autopilot-outputs backend), their SERVOn_FUNCTION at boot, and SYSID_MYGCS at boot
+    (ArduPilot takes RC_CHANNELS_OVERRIDE only from that system). The defaults are the standard
+    skid-steer rover: ThrottleLeft on output 1, ThrottleRight on output 3."""
+
+    left_output: int = integer(1, "", 1, 16, "output wired to the left wheels' RC input")
+    right_output: int = integer(3, "", 1, 16, "output wired to the right wheels' RC input")
+    left_function: int = integer(
+        73, "", 0, 200, "its SERVOn_FUNCTION at boot: 73 ThrottleLeft, 50 + n RCINn, 0 none"
+    )
+    right_function: int = integer(
+        74, "", 0, 200, "its SERVOn_FUNCTION at boot: 74 ThrottleRight, 50 + n RCINn, 0 none"
+    )
+    gcs_sysid: int = integer(255, "", 1, 255, "SYSID_MYGCS at boot")
+
+    def __post_init__(self) -> None:
+        if self.left_output == self.right_output:
+            raise ParamError("outputs.left_output and right_output must differ")
+
+
+@dataclass(frozen=True)
 class BridgeParams:
     telemetry: TelemetryRates = section(TelemetryRates)
     mission: MissionParams = section(MissionParams)
     clock: ClockParams = section(ClockParams)
+    outputs: ArduPilotOutputParams = section(ArduPilotOutputParams)
 
     def __post_init__(self) -> None:
         if self.telemetry.heartbeat_hz <= 0.0:
