@@ -7,6 +7,9 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
+import sys
+from pathlib import Path
+from typing import Any
 
 os.environ.setdefault("MAVLINK20", "1")
 
@@ -15,12 +18,15 @@ from pymavlink.dialects.v20 import ardupilotmega as mav
 
 from companion.clock import ManualClock
 from companion.frames import GeoPoint
+from companion.params import load_named
 from companion.params.schema import ParamError, defaults
 from sitl_bridge.mavlink.autopilot import Autopilot, SensorHealth
 from sitl_bridge.mavlink.config import ArduPilotOutputParams, BridgeParams
 from sitl_bridge.mavlink.modes import Flavour, Role, mode_for_role
 from sitl_bridge.mavlink.streams import Scheduler
 
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO / "tools"))
 GCS = (255, 190)
 COMPANION = (1, 191)
 HOME = GeoPoint(50.866, 20.628, 260.0)
@@ -196,3 +202,29 @@ def test_px4_actuator_set_is_unchanged_and_set_servo_unsupported() -> None:
     assert ap.output_pwm_us()[:3] == [1700, 0, 1300]
     ap.disarm()
     assert ap.outputs().left is None and ap.output_pwm_us()[0] == 1500
+
+
+def _prepared_outputs(tmp: Path, *overrides: str, actuators: str = "autopilot-outputs") -> Any:
+    from sitl_setup import RunOptions, prepare_params  # tools/
+
+    opts = RunOptions(REPO / "missions" / "thesis_goal.plan", actuators=actuators)
+    prepare_params(dataclasses.replace(opts, overrides=overrides), tmp / "params")
+    return load_named("sim/bridge.yaml", BridgeParams, tmp / "params").outputs
+
+
+def test_sitl_setup_wires_the_autopilot_for_the_companion_method(tmp_path: Path) -> None:
+    rc = _prepared_outputs(tmp_path / "rc")
+    assert (rc.left_output, rc.right_output, rc.left_function, rc.right_function) == (1, 3, 51, 53)
+    assert rc.gcs_sysid == 1  # the companion's system id (tuning/companion.yaml link)
+    servo = _prepared_outputs(
+        tmp_path / "servo",
+        "tuning/companion.yaml:autopilot_outputs.method=do_set_servo",
+        "tuning/companion.yaml:autopilot_outputs.left_servo=5",
+    )
+    assert (servo.left_output, servo.right_output) == (5, 3)
+    assert (servo.left_function, servo.right_function, servo.gcs_sysid) == (0, 0, 255)
+    assert _prepared_outputs(tmp_path / "roboclaw", actuators="roboclaw") == defaults(
+        ArduPilotOutputParams
+    )  # the standard skid-steer rover
+    by_hand = _prepared_outputs(tmp_path / "hand", "sim/bridge.yaml:outputs.left_function=0")
+    assert (by_hand.left_function, by_hand.right_function) == (0, 74)
