@@ -323,3 +323,45 @@ def test_routing_between_gcs_and_companion_component_191(bridge: RunningBridge) 
     finally:
         gcs.close()
         companion.close()
+
+
+def test_pymavlink_set_servo_and_rc_override_follow_the_output_functions(
+    bridge: RunningBridge,
+) -> None:
+    """ArduPilot over the wire: DO_SET_SERVO refused on the ThrottleLeft output with the
+    firmware's answer, taken once its function is 0; an RC override passed through to an
+    RCIN3 output (SERVO_OUTPUT_RAW shows both). PX4 does not know the command."""
+    R = mavutil.mavlink
+    conn = gcs_client(bridge)
+
+    texts: list[str] = []
+
+    def set_servo(output: int, pwm: int) -> int:
+        conn.mav.command_long_send(1, 1, R.MAV_CMD_DO_SET_SERVO, 0, output, pwm, 0, 0, 0, 0, 0)
+        while (msg := wait(conn, ["COMMAND_ACK", "STATUSTEXT"])).get_type() == "STATUSTEXT":
+            texts.append(msg.text)
+        assert msg.command == R.MAV_CMD_DO_SET_SERVO
+        return int(msg.result)
+
+    def set_function(output: int, function: int) -> None:
+        name = f"SERVO{output}_FUNCTION"
+        conn.param_set_send(name, function, R.MAV_PARAM_TYPE_INT16)
+        assert wait(conn, "PARAM_VALUE", param_id=name).param_value == function
+
+    try:
+        if bridge.flavour == "px4":
+            assert set_servo(1, 1700) == R.MAV_RESULT_UNSUPPORTED
+            return
+        assert set_servo(1, 1700) == R.MAV_RESULT_FAILED
+        assert "ServoRelayEvent: Channel 1 is already in use" in texts
+        set_function(1, 0)
+        set_function(3, 53)  # RCIN3
+        assert set_servo(1, 1700) == R.MAV_RESULT_ACCEPTED
+        conn.mav.rc_channels_override_send(1, 1, *([65535] * 2), 1600, *([65535] * 5))
+        wait(conn, "SERVO_OUTPUT_RAW", servo1_raw=1700, servo3_raw=1600)
+    finally:
+        if bridge.flavour == "ardupilot":  # the module's other tests share this bridge
+            conn.mav.rc_channels_override_send(1, 1, *([65535] * 2), 0, *([65535] * 5))
+            set_function(1, 73)
+            set_function(3, 74)
+        conn.close()
