@@ -6,6 +6,13 @@ of the channels `left_servo`/`right_servo`, passed through to the outputs of the
 (SERVOn_FUNCTION = 50 + n, "RCINn"), or as MAV_CMD_DO_SET_SERVO on outputs with no function;
 on PX4 as MAV_CMD_DO_SET_ACTUATOR (values in [-1, 1], NaN leaves an actuator alone) on the
 outputs mapped to "Peripheral via Actuator Set" n. Legs cannot be driven this way.
+
+The commands are acknowledged: an autopilot that refuses them (ArduPilot answers DO_SET_SERVO
+on an output that has a function with MAV_RESULT_FAILED, PX4 an actuator set it cannot map)
+makes `set_duties` raise `OutputsRefused` until a command is accepted again, so the loop counts
+a failing motor command, says so, and stops on the drive fault as it would for a dead RoboClaw.
+RC override has no acknowledgement (ArduPilot drops overrides from a system other than
+SYSID_MYGCS in silence: deploy/README.md).
 """
 
 from __future__ import annotations
@@ -15,20 +22,28 @@ import math
 from collections.abc import Callable, Mapping
 from typing import Any
 
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
 from companion.drivers.roboclaw_actuators import MotorFeedback
 from companion.geometry import Wheel
 from companion.link.modes import Flavour
 from companion.params.wiring import Actuator, ActuatorKind
 from companion.runtime.params import AutopilotOutputParams
 
-__all__ = ["AutopilotOutputs", "pwm_us"]
+__all__ = ["AutopilotOutputs", "OutputsRefused", "pwm_us"]
 
 log = logging.getLogger(__name__)
 
 MAV_CMD_DO_SET_SERVO = 183
 MAV_CMD_DO_SET_ACTUATOR = 187
+MAV_RESULT_ACCEPTED = 0
+MAV_RESULT_IN_PROGRESS = 5
 RC_IGNORE = 65535  # RC_CHANNELS_OVERRIDE: leave this channel alone
 RC_CHANNELS = 18
+
+
+class OutputsRefused(RuntimeError):  # noqa: N818 - what the autopilot did
+    """The autopilot refused the last output command."""
 
 
 def pwm_us(duty: float, params: AutopilotOutputParams) -> int:
@@ -52,6 +67,24 @@ class AutopilotOutputs:
         self._flavour = flavour
         self._params = params
         self.last_sides: tuple[float, float] = (0.0, 0.0)
+        self._refused: str | None = None  # the autopilot's last refusal, until an acceptance
+
+    def on_message(self, msg: Any) -> None:
+        """Take the autopilot's COMMAND_ACK of an output command."""
+        if msg.get_type() != "COMMAND_ACK" or msg.command not in (
+            MAV_CMD_DO_SET_SERVO,
+            MAV_CMD_DO_SET_ACTUATOR,
+        ):
+            return
+        if msg.get_srcSystem() != self._sysid:
+            return
+        if msg.result in (MAV_RESULT_ACCEPTED, MAV_RESULT_IN_PROGRESS):
+            self._refused = None
+            return
+        entry = mavlink.enums["MAV_RESULT"].get(msg.result)
+        result = entry.name if entry is not None else str(msg.result)
+        self._refused = f"outputs refused: {result}"  # with "motors: ", one STATUSTEXT
+        log.warning("autopilot refused output command %d: %s", msg.command, result)
 
     def set_duties(self, duties: Mapping[Actuator, float]) -> None:
         wheels = {a.wheel: d for a, d in duties.items() if a.kind is ActuatorKind.WHEEL}
@@ -60,6 +93,8 @@ class AutopilotOutputs:
         self._send(
             sum(left) / len(left) if left else 0.0, sum(right) / len(right) if right else 0.0
         )
+        if self._refused is not None:
+            raise OutputsRefused(self._refused)
 
     def stop(self) -> None:
         self._send(0.0, 0.0)

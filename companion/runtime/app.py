@@ -108,16 +108,11 @@ class Runtime:
             self.announcer.say,
         )
         self.signals = SignalSender(link.mav, self.companion.gcs.signal_rate_hz)
+        mission = lambda: self.companion.mission  # noqa: E731 - the live set, read per use
         self.missions = MissionService(
-            link.mav,
-            sysid,
-            COMPANION_COMPONENT,
-            lambda: self.companion.mission,
-            self.announcer.say,
+            link.mav, sysid, COMPANION_COMPONENT, mission, self.announcer.say
         )
-        self.geofence = GeofenceService(
-            link.mav, sysid, lambda: self.companion.mission, self.announcer.say
-        )
+        self.geofence = GeofenceService(link.mav, sysid, mission, self.announcer.say)
         self.runlog = RunLog(config.log_dir / "run.csv") if config.log_dir else None
         self.coop = coop  # the drone link and the cooperative behaviours (coop_binding)
         if coop is not None:
@@ -163,6 +158,7 @@ class Runtime:
             self.missions.on_message(msg, now_s)
             self.geofence.on_message(msg, now_s)
             self.nav_source.observe(msg, now_s)
+            self.motors.on_message(msg)
             if self.coop is None or self.coop.on_message(msg):
                 self._guided(msg, now_s)
 
@@ -276,7 +272,7 @@ class Runtime:
         # The legs hold the chassis whenever the rover is armed, also through an autopilot
         # link loss (the wheels stop; the last armed state and attitude stand, so the chassis
         # does not sag onto its end stops): only a disarm lets the springs carry it.
-        legs_enabled = bool(status and status.armed)
+        legs_enabled = armed
         out = self.pipeline.step(
             ControlInputs(
                 t_s,

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import logging
 import math
+from typing import Any
 
 from companion.drivers.knee_sensors import KneeReading
 from companion.drivers.roboclaw_actuators import ActuatorDriver, MotorFeedback
@@ -59,6 +60,13 @@ class MotorIO:
             if tripped
             else None
         )
+
+    def on_message(self, msg: Any) -> None:
+        """A message from the autopilot, for a backend that listens (autopilot outputs: the
+        acknowledgements of its commands)."""
+        take = getattr(self.actuators, "on_message", None)
+        if take is not None:
+            take(msg)
 
     def command(self, duties: dict[Actuator, float]) -> None:
         try:

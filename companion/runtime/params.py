@@ -87,7 +87,8 @@ class GcsParams:
 
 @dataclass(frozen=True)
 class AutopilotOutputParams:
-    # ArduPilot: SERVOn numbers of the left and right throttle outputs (SERVOn_FUNCTION 73/74).
+    # ArduPilot: SERVOn numbers of the outputs wired to the RoboClaws' RC inputs. For rc_override
+    # their SERVOn_FUNCTION is RCINn (50 + n), for do_set_servo 0 (deploy/README.md).
     left_servo: int = integer(1, "", 1, 16, "ArduPilot output carrying left throttle")
     right_servo: int = integer(3, "", 1, 16, "ArduPilot output carrying right throttle")
     method: str = choice(
