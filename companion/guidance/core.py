@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 
 from companion.guidance.l1 import L1Inputs, L1State, TrackMode, l1_step
 from companion.guidance.manoeuvre import Manoeuvre, ManoeuvreState, Reason, next_manoeuvre
-from companion.guidance.params import GuidanceParams
+from companion.guidance.params import GuidanceParams, ManoeuvreParams
 from companion.guidance.vec import Ne, dot, norm, sub, unit_from_bearing
 
 __all__ = ["GuidanceCore", "GuidanceInputs", "GuidanceOutput", "GuidanceState", "step"]
@@ -36,6 +36,8 @@ class GuidanceInputs:
 class GuidanceState:
     l1: L1State = field(default_factory=L1State)
     manoeuvre: ManoeuvreState = field(default_factory=ManoeuvreState)
+    # From a pivot until MOVE's speed is reached: L1 sized for that speed (`_planned_speed`).
+    drive_away: bool = False
 
 
 @dataclass(frozen=True)
@@ -69,6 +71,33 @@ def _approach_speed(d_m: float, params: GuidanceParams) -> float:
     return min(m.approach_speed_mps, max(m.approach_min_speed_mps, profile))
 
 
+def _move_speed(eta_rad: float, speed_limit_mps: float, m: ManoeuvreParams) -> float:
+    cruise = min(m.cruise_speed_mps, speed_limit_mps)
+    # Slow down while pointing away from the path: L1 shortens with speed (period mode),
+    # so the rover turns onto the track on a tighter arc and overshoots it less.
+    return cruise * max(m.turn_speed_floor, math.cos(min(abs(eta_rad), 0.5 * math.pi)))
+
+
+def _planned_speed(
+    state: GuidanceState, ground_speed_mps: float, speed_limit_mps: float, m: ManoeuvreParams
+) -> float:
+    """The speed L1 is sized for besides the ground speed (0: the ground speed alone).
+
+    In a pivot and in the MOVE after it until the rover reaches MOVE's speed: the speed MOVE
+    asks at the last η. Sized for the floor's speed at rest instead, L1 puts the intercept at
+    the capture angle while the pivot aims, then swings it back as the rover speeds up and L1
+    grows: an S-turn at speed, the yaw-rate command reversing under full side torque. On the
+    PyBullet thesis run with the filter, seed 8 (0.28 m of cross-track at the pivot's end)
+    rolled 1.52 deg there and took 43.88 s; so sized, 0.33 deg and 42.46 s (guidance.yaml).
+    """
+    if not state.drive_away:
+        return 0.0
+    planned = _move_speed(state.l1.last_eta_rad, speed_limit_mps, m)
+    if state.manoeuvre.manoeuvre is Manoeuvre.MOVE and ground_speed_mps >= planned:
+        return 0.0  # up to speed: L1 follows the ground speed again
+    return planned
+
+
 def _along_heading_m(inputs: GuidanceInputs) -> float:
     """Distance to the leg's end along the heading: where the rover passes closest to it."""
     return dot(sub(inputs.leg_end_ne_m, inputs.position_ne_m), unit_from_bearing(inputs.yaw_rad))
@@ -96,6 +125,9 @@ def step(
         )
     leg = (inputs.leg_start_ne_m, inputs.leg_end_ne_m)
     new_leg = state.l1.leg is not None and state.l1.leg != leg
+    m = params.manoeuvre
+    ground_speed = norm(inputs.ground_velocity_ne_mps)
+    planned = _planned_speed(state, ground_speed, inputs.speed_limit_mps, m)
     l1_state, l1 = l1_step(
         state.l1,
         L1Inputs(
@@ -104,11 +136,11 @@ def step(
             inputs.yaw_rad,
             inputs.leg_start_ne_m,
             inputs.leg_end_ne_m,
+            planned,
         ),
         params.l1,
         dt_s,
     )
-    ground_speed = norm(inputs.ground_velocity_ne_mps)
     along_heading = _along_heading_m(inputs)
     m_state = next_manoeuvre(
         state.manoeuvre,
@@ -120,7 +152,6 @@ def step(
         along_heading_m=along_heading,
         ground_speed_mps=ground_speed,
     )
-    m = params.manoeuvre
     man = m_state.manoeuvre
     assert man is not None
     braking = False
@@ -140,10 +171,7 @@ def step(
         cruise = min(m.cruise_speed_mps, inputs.speed_limit_mps)
         speed = 0.0 if braking else min(cruise, _approach_speed(along_heading, params))
     else:
-        cruise = min(m.cruise_speed_mps, inputs.speed_limit_mps)
-        # Slow down while pointing away from the path: L1 shortens with speed (period mode),
-        # so the rover turns onto the track on a tighter arc and overshoots it less.
-        cruise *= max(m.turn_speed_floor, math.cos(min(abs(l1.eta_rad), 0.5 * math.pi)))
+        cruise = _move_speed(l1.eta_rad, inputs.speed_limit_mps, m)
         if man is Manoeuvre.APPROACH:
             cruise = min(cruise, _approach_speed(l1.distance_to_end_m, params))
         speed = cruise
@@ -168,7 +196,8 @@ def step(
         ground_speed_mps=ground_speed,
         yaw_rate_radps=inputs.yaw_rate_radps,
     )
-    return GuidanceState(l1_state, m_state), out
+    drive_away = man is Manoeuvre.ROTATE or (man is Manoeuvre.MOVE and planned > 0.0)
+    return GuidanceState(l1_state, m_state, drive_away), out
 
 
 class GuidanceCore:

@@ -14,7 +14,8 @@ positive), η₁ limited to the capture angle when far off the track; a small in
 removes a steady offset; far behind the start point the vehicle aims at the start point.
 Beyond ArduPilot: within L1 of the end point the reference point is the end point itself
 (L1 shrinks to the distance left, as in the thesis), and past the end point the vehicle aims
-back at it. At standstill the heading stands in for the course.
+back at it. At standstill the heading stands in for the course. L1 is sized for the larger
+of the ground speed and a planned speed the caller may give (the drive a pivot hands over to).
 """
 
 from __future__ import annotations
@@ -70,6 +71,9 @@ class L1Inputs:
     yaw_rad: float
     leg_start_ne_m: Ne
     leg_end_ne_m: Ne
+    # The speed the vehicle is about to drive at (0: none). L1 is sized for the larger of it
+    # and the ground speed, so a pivot aims at the intercept the drive after it will keep.
+    planned_speed_mps: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -121,7 +125,8 @@ def l1_step(
         else scale(inputs.ground_velocity_ne_mps, 1.0 / speed)
     )
     v = max(speed, params.min_speed_mps)
-    l1 = l1_distance_m(params, v)
+    # For the speed about to be driven: a pivot aims where the drive will (core._planned_speed).
+    l1 = l1_distance_m(params, max(v, inputs.planned_speed_mps))
 
     integrator = state.xtrack_integrator_rad
     if state.leg != (a, b) or params.xtrack_i_gain_per_s == 0.0:
