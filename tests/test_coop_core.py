@@ -128,32 +128,6 @@ def test_meeting_ends_when_within_the_radius_and_both_then_hold() -> None:
     assert any("met in 42.0 s, 0.50 m apart" in t for _, t in out.texts)
 
 
-@given(coord, coord, st.floats(-2.0, 2.0), st.floats(-2.0, 2.0), st.floats(0.05, 5.0))
-def test_follow_velocity_is_the_leaders_plus_the_gain_on_the_distance_error_along_the_sight(
-    n: float, e: float, vn: float, ve: float, gain: float
-) -> None:
-    d = math.hypot(n, e)
-    if d < 1e-3:
-        return
-    u = (n / d, e / d)
-    w = geo.follow_velocity((0.0, 0.0), (n, e), (vn, ve), 3.0, gain)
-    along = w[0] * u[0] + w[1] * u[1]
-    across = -w[0] * u[1] + w[1] * u[0]
-    assert along == pytest.approx(vn * u[0] + ve * u[1] + gain * (d - 3.0), abs=1e-6)
-    assert across == pytest.approx(-vn * u[1] + ve * u[0], abs=1e-6)
-
-
-def test_a_follower_on_the_follow_velocity_closes_the_distance_error_at_the_gains_rate() -> None:
-    # A point follower 5 m behind a leader driving north at 0.3 m/s, standoff 3 m, gain 0.5/s:
-    # e(t) = 2 exp(-0.5 t), whatever the leader's speed (it is fed forward).
-    follower, leader, dt = (0.0, 0.0), (5.0, 0.0), 0.01
-    for _ in range(400):
-        w = geo.follow_velocity(follower, leader, (0.3, 0.0), 3.0, 0.5)
-        follower = (follower[0] + w[0] * dt, follower[1] + w[1] * dt)
-        leader = (leader[0] + 0.3 * dt, leader[1])
-    assert geo.distance_m(follower, leader) - 3.0 == pytest.approx(2.0 * math.exp(-2.0), rel=0.01)
-
-
 def _follow(drone: VehicleFix, age_s: float = 0.0, fence: Fence | None = None) -> CoopOutput:
     state = start(Behaviour.ROVER_FOLLOWS_DRONE, 0.0)
     inputs = CoopInputs(1.0, ROVER, drone, 0.0, age_s, fence or Fence())

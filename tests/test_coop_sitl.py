@@ -160,7 +160,7 @@ def test_drone_follows_rover_round_a_square_with_distance_error_rms_under_half_a
     assert rms <= 0.5
 
 
-def test_rover_follows_drone_round_a_square_with_distance_error_rms_under_half_a_metre(
+def test_rover_follows_drone_round_a_square_keeping_the_standoff_through_the_turns(
     world: CoopSitl,
 ) -> None:
     standoff = world.params.follow.standoff_m
@@ -170,23 +170,37 @@ def test_rover_follows_drone_round_a_square_with_distance_error_rms_under_half_a
     assert ref is not None and drone is not None
     n = len(world.texts)
     assert world.command(MAV_CMD_DO_FOLLOW, float(world.params.vehicles.drone_sysid)) == 0
-    # The error is largest after each of the drone's turns (the rover cuts the corner towards
-    # it, down to 1.3 m inside the standoff). The square's side is over twice the 3 m standoff;
-    # on a 4 m square, where the turns are most of the drive and the third leg heads back at
-    # the rover, the RMS was 0.40-0.55 m.
+    # The standoff point stays behind the drone on its course and swings round it on the
+    # standoff circle when it turns (companion.coop.core._rover_follows), so the rover keeps
+    # its distance through the turns. The rover starts facing wherever the previous test left
+    # it (west): it pivots north while the drone sets off and lags up to 1 m, so the RMS is
+    # taken once it has caught up (10-11 s in). Three runs: closest 2.93-2.95 m from the
+    # start, RMS 0.11-0.12 m after convergence (0.23 m counted from 3 s in, the catch-up
+    # included), farthest 3.43 m, just after each corner. The line-of-sight law it replaced cut
+    # each corner toward the drone, to 1.7 m, RMS 0.28-0.46 m from 3 s in.
     speed, side = 0.35, 8.0
     t0 = world.clock.now_s()
-    errors: list[float] = []
+    samples: list[tuple[float, float]] = []  # (time since the start, distance error)
     while world.clock.now_s() - t0 < 4 * side / speed:
         p, d = _square(side, (world.clock.now_s() - t0) * speed, drone.ne)
         world.drone.send_drone_target(ref, DroneTarget(p, HEIGHT_M, (d[0] * speed, d[1] * speed)))
         world.wait(0.1)
-        if world.clock.now_s() - t0 > 3.0:  # after convergence
-            errors.append(world.separation_m() - standoff)
+        samples.append((world.clock.now_s() - t0, world.separation_m() - standoff))
+    # Converged: the first time within 0.1 m of the standoff from 3 s in, on the first side.
+    converged_s = next(t for t, e in samples if t > 3.0 and abs(e) <= 0.1)
+    errors = [e for t, e in samples if t >= converged_s]
     rms = float(np.sqrt(np.mean(np.square(errors))))
-    print(f"rover follows drone: distance error RMS {rms:.2f} m over {len(errors)} samples")
+    closest = standoff + min(e for _, e in samples)  # from the start
+    farthest = standoff + max(errors)
+    print(
+        f"rover follows drone: distance error RMS {rms:.2f} m over {len(errors)} samples "
+        f"from {converged_s:.1f} s, farthest {farthest:.2f} m from then, closest "
+        f"{closest:.2f} m from the start (standoff {standoff:.1f} m)"
+    )
     assert not world.said("stopped", n), world.texts[n:]
-    assert rms <= 0.5
+    assert converged_s < side / speed
+    assert closest >= 0.8 * standoff
+    assert rms <= 0.2
     # The target changed every update for 91 s: the behaviour's start was said, no target.
     assert not world.said("guided target", n)
     assert len(world.said("coop:", n)) == 1, world.texts[n:]

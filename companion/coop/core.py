@@ -1,18 +1,18 @@
 """The cooperative behaviours as one pure step: positions and link ages in, targets out.
 
-`step(state, inputs, params) -> (state, output)` each update. Behaviours (README.md):
-rover follows drone (the standoff on the ground tracked continuously: the drone's velocity fed
-forward plus a gain on the distance error, `_rover_follows`), drone follows rover (height and
-offset, the rover's velocity fed forward), meet at the midpoint (both at the slower one's speed, the
-midpoint recomputed each update), meet in minimum time (both at full speed to the point of
-equal arrival, recomputed each update). Safety, every update: drone targets no lower than the
-altitude floor and no higher than the ceiling; every target, the rover's and the drone's, inside
-the autopilot's geofence (the zones the companion downloaded, `CoopInputs.fence`): a point
-outside is moved back toward the rover until it is in (said once, when that starts), refused
-when the rover itself is outside (the behaviour stops); a behaviour that moves the drone does
-not start while the drone is below the floor; on loss of either link the behaviour stops, the
-rover is told to hold and the drone gets no more targets, so its own failsafe takes over. NED
-about home; heights positive up.
+`step(state, inputs, params) -> (state, output)` each update. Behaviours (README.md): rover
+follows drone (a standoff point behind the drone on its course, swung round it at a bounded rate
+when it turns, tracked with its velocity fed forward, `_rover_follows`), drone follows rover
+(height and offset, the rover's velocity fed forward), meet at the midpoint (both at the slower
+one's speed, the midpoint recomputed each update), meet in minimum time (both at full speed to
+the point of equal arrival, recomputed each update). Safety, every update: drone targets no
+lower than the altitude floor and no higher than the ceiling; every target, the rover's and the
+drone's, inside the autopilot's geofence (the zones the companion downloaded,
+`CoopInputs.fence`): a point outside is moved back toward the rover until it is in (said once,
+when that starts), refused when the rover itself is outside (the behaviour stops); a behaviour
+that moves the drone does not start while the drone is below the floor; on loss of either link
+the behaviour stops, the rover is told to hold and the drone gets no more targets, so its own
+failsafe takes over. NED about home; heights positive up.
 """
 
 from __future__ import annotations
@@ -96,6 +96,10 @@ class CoopState:
     met_t_s: float | None = None
     pending: str | None = None  # a start that waits for its first check
     fence_moved: bool = False  # the last targets were moved inside the fence
+    # Rover follows drone: the bearing of the rover's standoff point from the drone (clockwise
+    # from north; None until the first update) and the time it was last swung.
+    follow_bearing_rad: float | None = None
+    follow_t_s: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -176,7 +180,11 @@ def step(state: CoopState, inputs: CoopInputs, params: CoopParams) -> tuple[Coop
     separation = geo.distance_m(rover.ne, drone.ne)
     fence = _Fencer(inputs.fence, rover.ne)
     try:
-        out = _behaviour(state, inputs, rover, drone, params, fence)
+        if state.behaviour is Behaviour.ROVER_FOLLOWS_DRONE:
+            bearing, out = _rover_follows(state, inputs, rover, drone, params, fence)
+            state = replace(state, follow_bearing_rad=bearing, follow_t_s=inputs.t_s)
+        else:
+            out = _behaviour(state, rover, drone, params, fence)
     except _OutsideFenceError:
         return stop(state, "rover outside the fence")
     if fence.moved != state.fence_moved:
@@ -202,17 +210,10 @@ def step(state: CoopState, inputs: CoopInputs, params: CoopParams) -> tuple[Coop
 
 
 def _behaviour(
-    state: CoopState,
-    inputs: CoopInputs,
-    rover: VehicleFix,
-    drone: VehicleFix,
-    params: CoopParams,
-    fence: _Fencer,
+    state: CoopState, rover: VehicleFix, drone: VehicleFix, params: CoopParams, fence: _Fencer
 ) -> CoopOutput:
     v = params.vehicles
     b = state.behaviour
-    if b is Behaviour.ROVER_FOLLOWS_DRONE:
-        return _rover_follows(rover, drone, inputs.drone_age_s, params, fence)
     if b is Behaviour.DRONE_FOLLOWS_ROVER:
         f = params.follow
         over = (rover.north_m + f.drone_offset_north_m, rover.east_m + f.drone_offset_east_m)
@@ -238,35 +239,55 @@ def _behaviour(
 
 
 def _rover_follows(
-    rover: VehicleFix, drone: VehicleFix, drone_age_s: float, params: CoopParams, fence: _Fencer
-) -> CoopOutput:
-    """The rover tracks the standoff point continuously (geometry.follow_velocity): its
-    target is an aim point `aim_distance_m` along the desired velocity, driven through at that
-    velocity's speed (capped at the rover's), so it never stops and pivots at each update
-    while the drone moves. A desired speed below `min_speed_mps` holds the rover where it is:
-    the drone stopped and the rover at the standoff (or inside it: it does not back away from
-    a drone that has stopped)."""
+    state: CoopState,
+    inputs: CoopInputs,
+    rover: VehicleFix,
+    drone: VehicleFix,
+    params: CoopParams,
+    fence: _Fencer,
+) -> tuple[float, CoopOutput]:
+    """(bearing, output): the rover holds a standoff point on the circle of `standoff_m` about
+    the drone, behind it on its course (PX4 follow-me's offset relative to the target's course;
+    ArduPilot's FOLL_OFS_TYPE 1 with the course for the heading). The point's bearing from the
+    drone starts where the rover is (AP_Follow's offsets taken from the first distance) and
+    swings toward behind the drone's course at most `swing_rate_radps`, so at the drone's
+    turns the point goes round the drone on the circle rather than through it; held while the
+    drone is slower than `leader_stopped_mps` (no course). The rover's desired velocity is the
+    point's plus `distance_gain_per_s` × its position error (geometry.pursuit_velocity); its
+    target is an aim point `aim_distance_m` along it, driven through at its speed (capped at
+    the rover's), so it never stops and pivots at each update. A desired speed below
+    `min_speed_mps` holds the rover where it is; so does a stopped drone within the standoff
+    (the rover does not back away from a drone that has stopped)."""
     f = params.follow
     # The drone's position projected to now on its velocity, as ArduPilot's AP_Follow does:
     # the fix is up to one telemetry period old (10 Hz: 0.035 m at 0.35 m/s).
-    age = min(max(drone_age_s, 0.0), params.link.drone_timeout_s)
+    age = min(max(inputs.drone_age_s, 0.0), params.link.drone_timeout_s)
     leader = (drone.north_m + drone.vel_north_mps * age, drone.east_m + drone.vel_east_mps * age)
     stopped = drone.ground_speed_mps < f.leader_stopped_mps
     leader_velocity = (0.0, 0.0) if stopped else (drone.vel_north_mps, drone.vel_east_mps)
-    velocity = geo.follow_velocity(
-        rover.ne, leader, leader_velocity, f.standoff_m, f.distance_gain_per_s
-    )
+    bearing, rate = state.follow_bearing_rad, 0.0
+    if bearing is None:
+        bearing = geo.bearing_rad(leader, rover.ne)
+    elif not stopped:
+        dt = max(inputs.t_s - state.follow_t_s, 0.0)
+        behind = geo.wrap_pi(math.atan2(drone.vel_east_mps, drone.vel_north_mps) + math.pi)
+        swung = geo.swing_toward(bearing, behind, f.swing_rate_radps * dt)
+        rate = geo.wrap_pi(swung - bearing) / dt if dt > 0.0 else 0.0
+        bearing = swung
+    point = geo.offset_point(leader, bearing, f.standoff_m)
+    point_velocity = geo.offset_point_velocity(leader_velocity, bearing, rate, f.standoff_m)
+    velocity = geo.pursuit_velocity(rover.ne, point, point_velocity, f.distance_gain_per_s)
     speed = math.hypot(*velocity)
     inside = geo.distance_m(rover.ne, leader) <= f.standoff_m
     if speed < f.min_speed_mps or (stopped and inside):
-        return CoopOutput(rover_target_ne_m=fence(rover.ne))  # stay
+        return bearing, CoopOutput(rover_target_ne_m=fence(rover.ne))  # stay
     aim = (
         rover.north_m + velocity[0] / speed * f.aim_distance_m,
         rover.east_m + velocity[1] / speed * f.aim_distance_m,
     )
     target = fence(aim)
     # An aim point moved back to the fence's edge is a point to stop at, not to drive through.
-    return CoopOutput(
+    return bearing, CoopOutput(
         rover_target_ne_m=target,
         rover_speed_mps=min(speed, params.vehicles.rover_speed_mps),
         rover_stop_at_target=fence.moved,

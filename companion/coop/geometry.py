@@ -7,6 +7,11 @@ line joining them; the meeting time max(|P−r|/v_r, |P−d|/v_d) is least where
 P = r + (d − r) v_r / (v_r + v_d), T_min = D / (v_r + v_d). With v_d = 10 v_r,
 T_mid / T_min = (v_r + v_d) / (2 v_r) = 5.5.
 
+Following: the follower holds a point on a circle of the standoff's radius about the leader,
+at a bearing that swings round it at a bounded rate (`offset_point`, `swing_toward`); the point's
+velocity (the leader's plus the swing's, `offset_point_velocity`) is fed forward with a gain on
+the position error (`pursuit_velocity`).
+
 Every target is kept in the autopilot's geofence (`companion.mission.fence`, the zones the
 companion downloads): `fenced` keeps a point whose straight path from an anchor (the rover)
 stays in the fence, else moves it back along that path to the last point that does.
@@ -20,15 +25,20 @@ from companion.mission.fence import Fence, path_inside, point_inside
 
 __all__ = [
     "Point",
+    "bearing_rad",
     "distance_m",
     "fenced",
-    "follow_velocity",
     "midpoint",
     "midpoint_time_s",
     "min_time_point",
     "min_time_s",
+    "offset_point",
+    "offset_point_velocity",
+    "pursuit_velocity",
     "standoff_point",
+    "swing_toward",
     "toward",
+    "wrap_pi",
 ]
 
 Point = tuple[float, float]
@@ -72,29 +82,52 @@ def standoff_point(follower: Point, leader: Point, standoff_m: float) -> Point:
     )
 
 
-def follow_velocity(
-    follower: Point,
-    leader: Point,
-    leader_velocity_mps: Point,
-    standoff_m: float,
-    gain_per_s: float,
-) -> Point:
-    """The follower's desired ground velocity (north, east) to keep `standoff_m` from a moving
-    leader: the leader's velocity fed forward plus `gain_per_s` × the distance error, along the
-    line of sight (as ArduPilot's follow mode: v = v_leader + K_p · (p_standoff − p)).
+def bearing_rad(origin: Point, p: Point) -> float:
+    """Bearing of `p` from `origin`, clockwise from north (NE axes), in (−π, π]."""
+    return math.atan2(p[1] - origin[1], p[0] - origin[0])
 
-    With u the unit vector to the leader and e = |leader − follower| − standoff, this is
-    v_leader + K_p · e · u; its component along u is the leader's speed along the line of
-    sight + K_p · e, so the distance error decays as de/dt = −K_p · e while the follower can
-    match it, and the leader's crossing velocity keeps the follower beside its track rather
-    than cutting inside its turns."""
-    d = distance_m(follower, leader)
-    if d == 0.0:
-        return leader_velocity_mps
-    k = gain_per_s * (d - standoff_m) / d
+
+def wrap_pi(angle_rad: float) -> float:
+    """The angle in (−π, π]."""
+    a = math.remainder(angle_rad, math.tau)
+    return math.pi if a == -math.pi else a
+
+
+def swing_toward(bearing_rad: float, goal_rad: float, max_step_rad: float) -> float:
+    """The bearing turned the shorter way toward `goal_rad`, by at most `max_step_rad`."""
+    error = wrap_pi(goal_rad - bearing_rad)
+    return wrap_pi(bearing_rad + max(-max_step_rad, min(max_step_rad, error)))
+
+
+def offset_point(leader: Point, bearing_rad: float, distance_m: float) -> Point:
+    """The point `distance_m` from the leader on `bearing_rad` (clockwise from north)."""
     return (
-        leader_velocity_mps[0] + (leader[0] - follower[0]) * k,
-        leader_velocity_mps[1] + (leader[1] - follower[1]) * k,
+        leader[0] + distance_m * math.cos(bearing_rad),
+        leader[1] + distance_m * math.sin(bearing_rad),
+    )
+
+
+def offset_point_velocity(
+    leader_velocity_mps: Point, bearing_rad: float, bearing_rate_radps: float, distance_m: float
+) -> Point:
+    """Velocity of `offset_point`: the leader's plus the swing, d/dt of r·(cos β, sin β)."""
+    swing = distance_m * bearing_rate_radps
+    return (
+        leader_velocity_mps[0] - swing * math.sin(bearing_rad),
+        leader_velocity_mps[1] + swing * math.cos(bearing_rad),
+    )
+
+
+def pursuit_velocity(
+    follower: Point, point: Point, point_velocity_mps: Point, gain_per_s: float
+) -> Point:
+    """The follower's desired ground velocity (north, east) to hold a moving point: the point's
+    velocity fed forward plus `gain_per_s` × the position error (ArduPilot's follow mode:
+    v = v_target + FOLL_POS_P · (p_target + offset − p)). The error obeys de/dt = −K·e while
+    the follower can match the demand."""
+    return (
+        point_velocity_mps[0] + gain_per_s * (point[0] - follower[0]),
+        point_velocity_mps[1] + gain_per_s * (point[1] - follower[1]),
     )
 
 

@@ -32,10 +32,20 @@ class CoopVehicleParams:
 @dataclass(frozen=True)
 class CoopFollowParams:
     standoff_m: float = number(3.0, "m", 0.5, 100.0, "rover follows drone at this ground distance")
-    # The rover's follow law (companion.coop.geometry.follow_velocity, as ArduPilot's
-    # FOLL_POS_P): desired velocity = the drone's velocity + gain × distance error.
+    # The rover's follow law (companion.coop.core._rover_follows): a standoff point behind the
+    # drone on its course, swung round it at most swing_rate when the course turns (PX4
+    # follow-me's filtered offset), tracked as ArduPilot's FOLL_POS_P: desired velocity = the
+    # point's velocity + gain × position error.
     distance_gain_per_s: float = number(
-        0.5, "1/s", 0.05, 5.0, "rover follow: speed added per metre of distance error"
+        0.5, "1/s", 0.05, 5.0, "rover follow: speed added per metre of position error"
+    )
+    swing_rate_radps: float = number(
+        6.0,
+        "deg/s",
+        0.5,
+        90.0,
+        "rover follow: the standoff point swings round the drone at most this fast when its "
+        "course turns (the point's speed, drone's + standoff x rate, within the rover's)",
     )
     aim_distance_m: float = number(
         1.0,
