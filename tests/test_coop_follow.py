@@ -62,6 +62,38 @@ def test_a_pursuer_closes_on_a_moving_point_at_the_gains_rate() -> None:
     assert geo.distance_m(follower, point) == pytest.approx(2.0 * math.exp(-2.0), rel=0.01)
 
 
+@given(
+    st.floats(-3.0, 3.0),
+    st.floats(0.1, 2.9),
+    *(st.floats(-1.0, 1.0) for _ in range(4)),
+)
+def test_inside_the_standoff_the_distance_to_the_drone_does_not_shrink(
+    b: float, d: float, vn: float, ve: float, ln: float, le: float
+) -> None:
+    leader = geo.offset_point((0.0, 0.0), b, d)
+    w = geo.without_approach((0.0, 0.0), leader, (ln, le), (vn, ve))
+    u = (leader[0] / d, leader[1] / d)
+    range_rate = (ln - w[0]) * u[0] + (le - w[1]) * u[1]
+    assert range_rate >= -1e-9
+    if (ln - vn) * u[0] + (le - ve) * u[1] >= 0.0:
+        assert w == (vn, ve)  # not closing: untouched
+    else:  # the sideways part kept
+        assert -w[0] * u[1] + w[1] * u[0] == pytest.approx(-vn * u[1] + ve * u[0], abs=1e-9)
+
+
+def test_a_rover_inside_the_standoff_behind_the_swinging_point_does_not_cut_toward_the_drone() -> (
+    None
+):
+    # Drone 2.5 m north, driving east; the point swung to its west (bearing -90 deg): the
+    # pursuit alone would drive the rover north-west, toward the drone.
+    state = CoopState(Behaviour.ROVER_FOLLOWS_DRONE, 0.0, follow_bearing_rad=-math.pi / 2)
+    drone = VehicleFix(2.5, 0.0, 10.0, 0.0, 0.3)
+    _, out = step(state, CoopInputs(DT_S, VehicleFix(0.0, 0.0), drone, 0.0, 0.0), P)
+    assert out.rover_target_ne_m is not None
+    assert out.rover_target_ne_m[0] <= 1e-9  # no northward (approaching) component
+    assert out.rover_target_ne_m[1] < 0.0  # on west, round toward the point
+
+
 Flight = Callable[[float], tuple[geo.Point, geo.Point]]  # t -> (position, velocity)
 
 

@@ -106,8 +106,11 @@ def test_a_gcs_starts_and_stops_behaviours_by_command_long_with_the_protocols_ac
             assert world.said(text, n), (text, world.texts[n:])
     # The switch from following to the meeting was said as such.
     assert world.said("drone_follows_rover stopped: switching to meet_midpoint")
-    world.wait(0.5)
-    assert _rover_mode(world) == ROVER_HOLD  # stopped: the rover holds
+    # Stopped: the rover holds. The GCS hears the mode in the rover's next HEARTBEAT (1 Hz,
+    # params/sim/bridge.yaml), so up to a second after the switch: half a second missed it in
+    # about one run in ten.
+    world.run_until(lambda: _rover_mode(world) == ROVER_HOLD, 1.5)
+    assert _rover_mode(world) == ROVER_HOLD
 
 
 def _square(side_m: float, s_m: float, origin: geo.Point) -> tuple[geo.Point, geo.Point]:

@@ -247,17 +247,18 @@ def _rover_follows(
     fence: _Fencer,
 ) -> tuple[float, CoopOutput]:
     """(bearing, output): the rover holds a standoff point on the circle of `standoff_m` about
-    the drone, behind it on its course (PX4 follow-me's offset relative to the target's course;
-    ArduPilot's FOLL_OFS_TYPE 1 with the course for the heading). The point's bearing from the
-    drone starts where the rover is (AP_Follow's offsets taken from the first distance) and
-    swings toward behind the drone's course at most `swing_rate_radps`, so at the drone's
-    turns the point goes round the drone on the circle rather than through it; held while the
-    drone is slower than `leader_stopped_mps` (no course). The rover's desired velocity is the
-    point's plus `distance_gain_per_s` × its position error (geometry.pursuit_velocity); its
-    target is an aim point `aim_distance_m` along it, driven through at its speed (capped at
-    the rover's), so it never stops and pivots at each update. A desired speed below
-    `min_speed_mps` holds the rover where it is; so does a stopped drone within the standoff
-    (the rover does not back away from a drone that has stopped)."""
+        the drone, behind it on its course (PX4 follow-me's offset relative to the target's course;
+        ArduPilot's FOLL_OFS_TYPE 1 with the course for the heading). The point's bearing from the
+        drone starts where the rover is (AP_Follow's offsets taken from the first distance) and
+        swings toward behind the drone's course at most `swing_rate_radps`, so at the drone's
+        turns the point goes round the drone on the circle rather than through it; held while the
+        drone is slower than `leader_stopped_mps` (no course). The rover's desired velocity is the
+        point's plus `distance_gain_per_s` × its position error (geometry.pursuit_velocity); its
+        target is an aim point `aim_distance_m` along it, driven through at its speed (capped at
+        the rover's), so it never stops and pivots at each update. Inside the standoff it never
+    moves toward the drone (the pursuit's approach dropped). A desired speed below
+        `min_speed_mps` holds the rover where it is; so does a stopped drone within the standoff
+        (the rover does not back away from a drone that has stopped)."""
     f = params.follow
     # The drone's position projected to now on its velocity, as ArduPilot's AP_Follow does:
     # the fix is up to one telemetry period old (10 Hz: 0.035 m at 0.35 m/s).
@@ -277,8 +278,13 @@ def _rover_follows(
     point = geo.offset_point(leader, bearing, f.standoff_m)
     point_velocity = geo.offset_point_velocity(leader_velocity, bearing, rate, f.standoff_m)
     velocity = geo.pursuit_velocity(rover.ne, point, point_velocity, f.distance_gain_per_s)
-    speed = math.hypot(*velocity)
     inside = geo.distance_m(rover.ne, leader) <= f.standoff_m
+    if inside:
+        # Inside the standoff the distance to the drone never shrinks: the rover closes no
+        # faster than the drone draws away (a lag behind the swinging point would otherwise
+        # cut the circle's chord toward it), and backs off at least as fast as it comes.
+        velocity = geo.without_approach(rover.ne, leader, leader_velocity, velocity)
+    speed = math.hypot(*velocity)
     if speed < f.min_speed_mps or (stopped and inside):
         return bearing, CoopOutput(rover_target_ne_m=fence(rover.ne))  # stay
     aim = (

@@ -10,7 +10,8 @@ T_mid / T_min = (v_r + v_d) / (2 v_r) = 5.5.
 Following: the follower holds a point on a circle of the standoff's radius about the leader,
 at a bearing that swings round it at a bounded rate (`offset_point`, `swing_toward`); the point's
 velocity (the leader's plus the swing's, `offset_point_velocity`) is fed forward with a gain on
-the position error (`pursuit_velocity`).
+the position error (`pursuit_velocity`); inside the standoff its closing speed is capped at the
+leader's speed away from it, so the distance does not shrink (`without_approach`).
 
 Every target is kept in the autopilot's geofence (`companion.mission.fence`, the zones the
 companion downloads): `fenced` keeps a point whose straight path from an anchor (the rover)
@@ -38,6 +39,7 @@ __all__ = [
     "standoff_point",
     "swing_toward",
     "toward",
+    "without_approach",
     "wrap_pi",
 ]
 
@@ -129,6 +131,22 @@ def pursuit_velocity(
         point_velocity_mps[0] + gain_per_s * (point[0] - follower[0]),
         point_velocity_mps[1] + gain_per_s * (point[1] - follower[1]),
     )
+
+
+def without_approach(
+    follower: Point, leader: Point, leader_velocity_mps: Point, velocity_mps: Point
+) -> Point:
+    """The follower's velocity with its closing speed on the leader capped at the leader's
+    speed away from it, so the distance between them does not shrink (d|l − f|/dt ≥ 0)."""
+    d = distance_m(follower, leader)
+    if d == 0.0:
+        return velocity_mps
+    u = ((leader[0] - follower[0]) / d, (leader[1] - follower[1]) / d)
+    closing = velocity_mps[0] * u[0] + velocity_mps[1] * u[1]
+    excess = closing - (leader_velocity_mps[0] * u[0] + leader_velocity_mps[1] * u[1])
+    if excess <= 0.0:
+        return velocity_mps
+    return (velocity_mps[0] - excess * u[0], velocity_mps[1] - excess * u[1])
 
 
 def toward(origin: Point, target: Point, speed_mps: float, gain_per_s: float) -> Point:
