@@ -18,6 +18,8 @@
 # distance floor keeps the cut corner, only shorter. 6 deg/s: the point's speed is at most
 # sqrt(v_drone^2 + (standoff x rate)^2), 0.47 m/s for a 0.35 m/s drone at 3 m, within the rover's
 # 0.5 m/s (rate <= sqrt(v_rover^2 - v_drone^2) / standoff = 6.8 deg/s); a 90 deg turn takes 15 s.
+# Inside the standoff the rover closes no faster than the drone draws away (no parameter: the
+# standoff is the line). SITL, 8 m square at 0.35 m/s: closest 2.93-2.95 m, RMS 0.11-0.12 m.
 #
 vehicles:
   rover_speed_mps: 0.5  # [0.05, 5] m/s; rover speed limit (meeting plans)
