@@ -5,9 +5,9 @@ Real processes and sockets: the bridge (`python -m sitl_bridge.cli`, planar rove
 simulated ArduCopter or PX4 multicopter as system 2), the companion (`python -m companion.cli
 --lockstep --drone-url ...`), which runs the cooperation, and a ground station (pymavlink,
 system 255) on the bridge's GCS endpoint and on the drone's link. The drone's link goes through
-a relay: the bridge's drone endpoint to the companion and to the ground station (as
-mavlink-router shares one radio); `Relay.cut()` drops the companion's side only, so the ground
-station still sees the drone. The rendezvous benchmark (tools/bench_rendezvous.py) and the
+a relay process (`sitl_bridge.drone.relay`): the bridge's drone endpoint to the companion and
+to the ground station (as mavlink-router shares one radio); `Relay.cut()` drops the companion's
+side only, so the ground station still sees the drone. The rendezvous benchmark (tools/bench_rendezvous.py) and the
 cooperation SITL tests (tests/test_coop_sitl*.py) run on it. Wall-clock reads here only guard
 against a stalled simulation; every figure is in simulated time.
 """
@@ -21,15 +21,12 @@ import select
 import socket
 import subprocess
 import sys
-import threading
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
-
-from pymavlink import mavutil
 
 from companion.clock import ManualClock, MonotonicClock
 from companion.coop.link import VehicleLink
@@ -72,39 +69,34 @@ MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION = 5003
 MET = re.compile(r"coop: met in ([0-9.]+) s, ([0-9.]+) m apart")
 
 
-@dataclass
 class Relay:
-    """UDP between the bridge's drone endpoint and its two clients (the companion, the test's
-    GCS); `cut()` drops everything to and from the companion."""
+    """The drone's radio shared by the companion and the test's GCS (`sitl_bridge.drone.relay`,
+    a process of its own); `cut()` drops everything to and from the companion for good."""
 
-    bridge_side: Any
-    companion_side: Any
-    gcs_side: Any
-    cut_event: threading.Event = field(default_factory=threading.Event)
-    stop: threading.Event = field(default_factory=threading.Event)
-    last_time_boot_s: float = 0.0  # of the last drone message passed to the companion
-
-    def run(self) -> None:
-        sides = [self.bridge_side, self.companion_side, self.gcs_side]
-        while not self.stop.is_set():
-            select.select([s.fd for s in sides], [], [], 0.01)
-            cut = self.cut_event.is_set()
-            while (msg := self.bridge_side.recv_msg()) is not None:
-                if msg.get_type() == "BAD_DATA":
-                    continue
-                self.gcs_side.write(msg.get_msgbuf())
-                if not cut:
-                    self.companion_side.write(msg.get_msgbuf())
-                    if hasattr(msg, "time_boot_ms"):
-                        self.last_time_boot_s = msg.time_boot_ms / 1000.0
-            for src in (self.companion_side, self.gcs_side):
-                while (msg := src.recv_msg()) is not None:
-                    if msg.get_type() == "BAD_DATA" or (cut and src is self.companion_side):
-                        continue
-                    self.bridge_side.write(msg.get_msgbuf())
+    def __init__(self, bridge_url: str, companion_url: str, gcs_url: str) -> None:
+        self.process = subprocess.Popen(
+            [sys.executable, "-m", "sitl_bridge.drone.relay", bridge_url, companion_url, gcs_url],
+            cwd=REPO,
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+        )
+        self.last_time_boot_s = 0.0  # of the last drone message passed to the companion
 
     def cut(self) -> None:
-        self.cut_event.set()
+        """Cut the companion's side; `last_time_boot_s` is then the drone's last word to it."""
+        assert self.process.stdin is not None and self.process.stdout is not None
+        self.process.stdin.write(b"cut\n")
+        self.process.stdin.flush()
+        ready, _, _ = select.select([self.process.stdout], [], [], WALL_LIMIT_S)
+        answer = self.process.stdout.readline().decode().split() if ready else []
+        if len(answer) != 2 or answer[0] != "cut":
+            raise SessionError(f"the drone relay did not confirm the cut: {answer}")
+        self.last_time_boot_s = float(answer[1])
+
+    def close(self) -> None:
+        if self.process.stdin is not None:
+            self.process.stdin.close()
+        interrupt(self.process)
 
 
 class SimTimeClock(ManualClock):
@@ -332,11 +324,10 @@ def coop_sitl(tmp_path: Path, drone_autopilot: str = "ardupilot") -> Iterator[Co
             )
         )  # fmt: skip
     relay = Relay(
-        mavutil.mavlink_connection(f"udpin:127.0.0.1:{drone}"),
-        mavutil.mavlink_connection(f"udpout:127.0.0.1:{drone_companion}"),
-        mavutil.mavlink_connection(f"udpout:127.0.0.1:{drone_gcs}"),
+        f"udpin:127.0.0.1:{drone}",
+        f"udpout:127.0.0.1:{drone_companion}",
+        f"udpout:127.0.0.1:{drone_gcs}",
     )
-    thread = threading.Thread(target=relay.run, daemon=True)
     links: list[VehicleLink] = []
     try:
         for _ in range(200):
@@ -358,7 +349,6 @@ def coop_sitl(tmp_path: Path, drone_autopilot: str = "ardupilot") -> Iterator[Co
                     cwd=REPO, stdout=out, stderr=subprocess.STDOUT, env=env,
                 )
             )  # fmt: skip
-        thread.start()
         clock = SimTimeClock()
         params = load_named("tuning/coop.yaml", CoopParams, REPO / "params")
         ids = (GCS_SYSID, GCS_COMPONENT, clock, MAV_TYPE_GCS)
@@ -370,9 +360,7 @@ def coop_sitl(tmp_path: Path, drone_autopilot: str = "ardupilot") -> Iterator[Co
             link.close()
         for p in reversed(procs):
             interrupt(p)
-        relay.stop.set()
-        if thread.is_alive():
-            thread.join()
+        relay.close()
         text = (
             (tmp_path / "companion.log").read_text()
             if (tmp_path / "companion.log").exists()
