@@ -29,6 +29,7 @@ from pathlib import Path
 from typing import IO, Any
 
 from companion.clock import Clock
+from companion.link.frames import read_frames
 from companion.link.modes import Flavour, Mode, custom_mode_for
 from companion.link.streams import (
     MAV_CMD_SET_MESSAGE_INTERVAL,
@@ -282,21 +283,9 @@ class AutopilotLink:
         loss counters) is skipped: this link keeps its own state in `Telemetry`. The one part
         of it the wire needs, a signed link replying with the link id it hears from its
         autopilot (MAVLink signing: link ids are per channel), is kept in `_learn_link_id`."""
-        conn = self._conn
-        frames: list[Any] = []
-        while True:
-            try:
-                data = conn.recv(READ_CHUNK_BYTES)
-                if not data:
-                    break
-                if conn.first_byte:
-                    conn.auto_mavlink_version(data)
-                parsed = conn.mav.parse_buffer(data)
-            except (OSError, ValueError) as exc:
-                log.warning("autopilot link read failed: %s", exc)
-                break
-            if parsed:
-                frames.extend(parsed)
+        frames, error = read_frames(self._conn, READ_CHUNK_BYTES)
+        if error is not None:
+            log.warning("autopilot link read failed: %s", error)
         if self._signing_key is not None:
             for msg in frames:
                 self._learn_link_id(msg)

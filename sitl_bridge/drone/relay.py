@@ -45,7 +45,7 @@ def forward(src: Any, *destinations: Any) -> float | None:
 def main(argv: list[str] | None = None) -> int:
     args = sys.argv[1:] if argv is None else argv
     if len(args) != 3:
-        print(__doc__.split("\n\n")[1].strip(), file=sys.stderr)
+        sys.stderr.write("usage: " + __doc__.split("\n\n")[1].strip() + "\n")
         return 2
     bridge, companion, gcs = (mavutil.mavlink_connection(url) for url in args)
     control = sys.stdin.fileno()
@@ -61,7 +61,9 @@ def main(argv: list[str] | None = None) -> int:
                     return 0  # the session has gone
                 if line.strip() == b"cut":
                     cut = True
-                    print(f"cut {last_time_boot_s:.3f}", flush=True)
+                    # The answer is this process's wire to the session, not a log line.
+                    sys.stdout.write(f"cut {last_time_boot_s:.3f}\n")
+                    sys.stdout.flush()
             to_clients = (gcs,) if cut else (gcs, companion)
             t = forward(bridge, *to_clients)
             if t is not None and not cut:

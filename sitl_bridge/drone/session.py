@@ -7,9 +7,10 @@ simulated ArduCopter or PX4 multicopter as system 2), the companion (`python -m 
 system 255) on the bridge's GCS endpoint and on the drone's link. The drone's link goes through
 a relay process (`sitl_bridge.drone.relay`): the bridge's drone endpoint to the companion and
 to the ground station (as mavlink-router shares one radio); `Relay.cut()` drops the companion's
-side only, so the ground station still sees the drone. The rendezvous benchmark (tools/bench_rendezvous.py) and the
-cooperation SITL tests (tests/test_coop_sitl*.py) run on it. Wall-clock reads here only guard
-against a stalled simulation; every figure is in simulated time.
+side only, so the ground station still sees the drone. The rendezvous benchmark
+(tools/bench_rendezvous.py) and the cooperation SITL tests (tests/test_coop_sitl*.py) run on
+it. Wall-clock reads here only guard against a stalled simulation; every figure is in
+simulated time.
 """
 
 from __future__ import annotations

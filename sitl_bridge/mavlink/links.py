@@ -25,6 +25,7 @@ os.environ.setdefault("MAVLINK20", "1")  # before mavutil is imported (SPEC §13
 from pymavlink import mavutil
 from pymavlink.dialects.v20 import common as mav
 
+from companion.link.frames import read_frames
 from sitl_bridge.mavlink.signing import LinkGuard
 from sitl_bridge.mavlink.streams import Scheduler
 
@@ -188,21 +189,9 @@ class Link:
         per-message bookkeeping (`post_message`: message copies by type, loss counters) is
         skipped: nothing here reads it, and the one part of it the wire could need, learning
         a signing link id from a vehicle's heartbeat, never applies to the autopilot's side."""
-        conn = self._conn
-        frames: list[mav.MAVLink_message] = []
-        while True:
-            try:
-                data = conn.recv()  # mavudp.recv: also learns a udpin peer's address
-                if not data:
-                    break
-                if conn.first_byte:
-                    conn.auto_mavlink_version(data)
-                parsed = conn.mav.parse_buffer(data)
-            except (OSError, ConnectionError) as exc:
-                log.debug("%s link receive: %s", self.name, exc)
-                break
-            if parsed:
-                frames.extend(parsed)
+        frames, error = read_frames(self._conn)  # mavudp.recv: also learns a udpin peer
+        if error is not None:
+            log.debug("%s link receive: %s", self.name, error)
         return frames
 
     def _messages(self) -> list[mav.MAVLink_message]:
