@@ -23,7 +23,7 @@ os.environ.setdefault("MAVLINK20", "1")
 
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as apm
-from test_sitl_support import free_udp_port, start_bridge, stop_bridge
+from test_sitl_support import free_udp_port, start_lockstep_bridge, stop_bridge
 
 from companion.clock import ManualClock
 from companion.link.autopilot import AutopilotLink
@@ -135,17 +135,8 @@ def test_a_lockstep_tick_is_one_datagram_and_the_companion_link_reads_every_fram
     clock = ManualClock()
     link = AutopilotLink(f"udpin:127.0.0.1:{link_port}", defaults(LinkParams), clock, 5.0)
     log = tmp_path / "bridge.log"
-    bridge = start_bridge(
-        log,
-        gcs_port,
-        "--clock",
-        "lockstep",
-        "--lockstep-retry",
-        "5",  # no copies of LS_TICK inside this short run: one datagram per tick exactly
-        "--lockstep-timeout",
-        "10",
-        companion_port=relay_port,
-    )
+    # No copies of LS_TICK inside this short run: one datagram per tick exactly.
+    bridge = start_lockstep_bridge(log, gcs_port, relay_port, "--lockstep-retry", "5")
     read: list[tuple[int, int]] = []  # (msgid, seq) of every message the link handed over
     try:
         answered = 0
@@ -203,15 +194,7 @@ def test_mavsdk_reads_every_message_of_the_batched_ground_station_datagrams(
     companion.bind(("127.0.0.1", companion_port))
     companion.setblocking(False)
     log = tmp_path / "bridge.log"
-    bridge = start_bridge(
-        log,
-        gcs_port,
-        "--clock",
-        "lockstep",
-        "--lockstep-timeout",
-        "10",
-        companion_port=companion_port,
-    )
+    bridge = start_lockstep_bridge(log, gcs_port, companion_port)
     encoder = apm.MAVLink(None, srcSystem=1, srcComponent=191)
 
     def answer_ticks(bridge_addr: list[tuple[str, int]]) -> int:

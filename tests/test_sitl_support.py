@@ -48,6 +48,15 @@ def start_bridge(
         return subprocess.Popen(argv, cwd=REPO, stdout=out, stderr=subprocess.STDOUT)
 
 
+def start_lockstep_bridge(
+    log: Path, gcs_port: int, companion_port: int, *options: str
+) -> subprocess.Popen[bytes]:
+    """`start_bridge` in lockstep with the companion link on `companion_port`, a 10 s lockstep
+    timeout (a loaded host's slow start), and further `options`."""
+    lockstep = ("--clock", "lockstep", "--lockstep-timeout", "10", *options)
+    return start_bridge(log, gcs_port, *lockstep, companion_port=companion_port)
+
+
 def stop_bridge(process: subprocess.Popen[bytes], log: Path) -> None:
     """SIGINT, as a user's Ctrl-C; killed after 10 s. The bridge must have logged no traceback."""
     interrupt(process)

@@ -23,7 +23,7 @@ import pytest
 from pymavlink import mavutil
 from pymavlink.dialects.v20 import ardupilotmega as apm
 from test_sitl_datagrams import split_frames
-from test_sitl_support import free_udp_port, start_bridge, stop_bridge
+from test_sitl_support import free_udp_port, start_lockstep_bridge, stop_bridge
 
 TICKS = 80
 
@@ -46,15 +46,7 @@ def test_the_gcs_hears_tick_k_then_the_companion_of_tick_k_then_tick_k_plus_1(
         f"udpin:127.0.0.1:{companion_port}", source_system=1, source_component=191
     )
     log = tmp_path / "bridge.log"
-    bridge = start_bridge(
-        log,
-        gcs_port,
-        "--clock",
-        "lockstep",
-        "--lockstep-timeout",
-        "10",
-        companion_port=companion_port,
-    )
+    bridge = start_lockstep_bridge(log, gcs_port, companion_port)
     received: list[bytes] = []
     try:
         answered = 0
