@@ -33,7 +33,7 @@ DOCUMENTED: dict[str, tuple[str, ...]] = {
     ),
     "ekf": ("ekf_rmse_m", "gps_rmse_m", "glitch_max_error_m", "outage_drift_m", "nees_in_band"),
     "compute": ("tick_median_us", "tick_p99_us", "cpu_model"),
-    "sitl": ("realtime_factor", "physics_realtime_factor"),
+    "sitl": ("realtime_factor", "physics_realtime_factor", "lockstep_ceiling"),
     "mission_upload": ("seconds",),
     "rendezvous": ("midpoint_time_s", "min_time_s", "final_separation_m"),
     "reliability": (

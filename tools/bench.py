@@ -130,7 +130,7 @@ def compute(quick: bool) -> Section:
     return out
 
 
-def sitl(quick: bool, thesis: Section | None) -> Section:
+def sitl(quick: bool, thesis: Section | None, compute: Section | None) -> Section:
     """Real-time factors: the thesis runs end to end (companion in lockstep), the plant alone.
 
     `realtime_factor` is the perfect-sensor run's (truth state, so the estimator's cost is
@@ -138,9 +138,15 @@ def sitl(quick: bool, thesis: Section | None) -> Section:
     mission window. The plant alone is the baseline: the ratio of the two is what the
     companion, the wire and the bridge's MAVLink and RoboClaw emulation cost. The bridge's own
     CPU per lockstep tick, split into physics, telemetry and the rest, is measured in-process
-    with no companion answering (tools/bench_sitl_tick.py)."""
+    with no companion answering (tools/bench_sitl_tick.py), and a tick's RoboClaw traffic at
+    both ends with the companion's own driver.
+
+    `lockstep_ceiling` bounds what strict lockstep can reach on this machine: the control
+    period over the CPU a tick cannot overlap (the bridge up to LS_TICK, the companion's tick,
+    without the estimator for the truth-state run, and the serial traffic at both ends),
+    leaving out the companion's MAVLink, the context switches and the ground station."""
     from bench_physics import physics_rtf
-    from bench_sitl_tick import tick_cpu
+    from bench_sitl_tick import serial_tick_cpu, tick_cpu
 
     physics, physics_median = physics_rtf(quick)
     out: Section = {
@@ -148,20 +154,51 @@ def sitl(quick: bool, thesis: Section | None) -> Section:
         "physics_realtime_factor": physics,
         "physics_realtime_factor_median": physics_median,
     }
-    split = tick_cpu(200 if quick else 1000)
-    for key in ("tick_cpu_ms", "physics_cpu_ms", "telemetry_cpu_ms", "rest_cpu_ms"):
+    ticks = 200 if quick else 1000
+    split = tick_cpu(ticks)
+    for key in ("tick_cpu_ms", "to_ls_tick_cpu_ms", "physics_cpu_ms", "telemetry_cpu_ms"):
         out[f"bridge_{key}"] = split[key]
+    out["bridge_rest_cpu_ms"] = split["rest_cpu_ms"]
+    out.update(serial_tick_cpu(ticks))
+    out.update(_lockstep_ceilings(out, compute or {}))
     runs = (thesis or {}).get("_sitl_runs") or {}
     for name, key in (("perfect", "realtime_factor"), ("realistic", "realtime_factor_ekf")):
         run = runs.get(name)
         out[key] = run.get("realtime_factor") if run else None
     if out["realtime_factor"] is None:
-        out["not_measured"] = "realtime_factor: " + str(
-            (thesis or {}).get("not_measured", "the end-to-end runner gave no figure")
-        )
+        reasons = [
+            out.get("not_measured"),
+            "realtime_factor: "
+            + str((thesis or {}).get("not_measured", "the end-to-end runner gave no figure")),
+        ]
+        out["not_measured"] = "; ".join(r for r in reasons if r)
     elif physics > 0.0:
         out["fraction_of_physics"] = float(out["realtime_factor"]) / physics
     return out
+
+
+def _lockstep_ceilings(sitl: Section, compute: Section) -> Section:
+    """Control period over the CPU of a tick that strict lockstep serialises (sitl's doc)."""
+    from companion.params import load_named
+    from companion.params.runtime import RuntimeParams
+
+    tick_us, estimator_us = compute.get("tick_cpu_median_us"), compute.get("estimator_median_us")
+    if tick_us is None or estimator_us is None:
+        return {
+            "lockstep_ceiling": None,
+            "lockstep_ceiling_ekf": None,
+            "not_measured": "lockstep_ceiling: the compute section gave no companion tick",
+        }
+    period_ms = 1e3 / load_named("tuning/runtime.yaml", RuntimeParams).loop.control_rate_hz
+    wire_ms = (
+        sitl["bridge_to_ls_tick_cpu_ms"]
+        + sitl["serial_bridge_cpu_ms_per_tick"]
+        + sitl["serial_companion_cpu_ms_per_tick"]
+    )
+    return {
+        "lockstep_ceiling": period_ms / (wire_ms + (tick_us - estimator_us) / 1e3),
+        "lockstep_ceiling_ekf": period_ms / (wire_ms + tick_us / 1e3),
+    }
 
 
 def mission_upload(quick: bool) -> Section:
@@ -211,7 +248,7 @@ SHAPES: dict[str, tuple[str, ...]] = {
     ),
     "ekf": ("ekf_rmse_m", "gps_rmse_m", "glitch_max_error_m", "outage_drift_m", "nees_in_band"),
     "compute": ("tick_median_us", "tick_p99_us", "cpu_model"),
-    "sitl": ("realtime_factor", "physics_realtime_factor"),
+    "sitl": ("realtime_factor", "physics_realtime_factor", "lockstep_ceiling"),
     "mission_upload": ("seconds",),
     "rendezvous": ("midpoint_time_s", "min_time_s", "final_separation_m"),
 }
@@ -239,7 +276,7 @@ def run_all(quick: bool, run_dir: Path, only: set[str] | None = None) -> Section
         ("traction", lambda: traction(quick)),
         ("ekf", lambda: ekf(quick)),
         ("compute", lambda: compute(quick)),
-        ("sitl", lambda: sitl(quick, results.get("thesis_scenario"))),
+        ("sitl", lambda: sitl(quick, results.get("thesis_scenario"), results.get("compute"))),
         ("mission_upload", lambda: mission_upload(quick)),
         ("rendezvous", lambda: rendezvous(quick)),
         ("reliability", lambda: reliability(quick)),

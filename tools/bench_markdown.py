@@ -47,7 +47,13 @@ METHOD: dict[str, str] = {
     "drive, duties through the DC motor model, no companion), best of three runs. The "
     "bridge's CPU per lockstep tick (`tools/bench_sitl_tick.py`): 1000 ticks of the PyBullet "
     "bridge in-process, no companion answering, CPU time split into the plant step, the "
-    "telemetry and the rest (lockstep, links, RoboClaw service).",
+    "telemetry and the rest (lockstep, links, RoboClaw service); a tick's RoboClaw traffic "
+    "(feedback round with the knee board, duties, health once a second) between the "
+    "companion's own driver in a child process and the bridge's emulated units, CPU at both "
+    "ends. The strict-lockstep ceiling is the control period over what a tick serialises: "
+    "the bridge up to LS_TICK, the companion tick above (less its estimator median for the "
+    "truth-state run) and that serial traffic; the companion's MAVLink, the context switches "
+    "and the ground station are left out, so no lockstep run on this machine can beat it.",
     "mission_upload": "The bridge (planar, real-time clock) on free loopback ports; MAVSDK "
     "MissionRaw uploads 500 waypoints and downloads them back (verified item by item); the "
     "baseline is a bare pymavlink client doing the same exchange against a fresh bridge.",

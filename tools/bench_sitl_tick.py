@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """The SITL bridge's CPU per lockstep tick, piece by piece (issue 9's real-time factor).
 
-CPU time (`time.process_time`) of the bridge's own process, not wall time: the figures hold on
+CPU time (`time.process_time`) of each process, not wall time: the figures hold on
 a loaded host, where wall-clock ratios do not.
 
 - `tick`: the bridge (PyBullet plant, lockstep clock) with its links on free loopback ports and
@@ -10,11 +10,12 @@ a loaded host, where wall-clock ratios do not.
   ground station's (built and sent after the companion's datagram has left) and the rest; the
   part of the tick before LS_TICK leaves (`to_ls_tick_cpu_ms`: what the companion waits for);
   UDP datagrams sent per tick on the companion link.
-- `serial`: the RoboClaw emulation on its ptys, a child process playing the companion's serial
-  traffic (encoder and speed reads, duty writes, one reply awaited each, as the driver does);
-  the bridge side's CPU per packet served (read, framing, CRC, reply, write).
+- `serial`: a companion tick's RoboClaw traffic, the companion's own driver
+  (`RoboClawActuators`: the feedback round with the knee board, the duties, the health once a
+  second) in a child process against the bridge's emulated units on their ptys; CPU per tick
+  at both ends.
 
-    .venv/bin/python tools/bench_sitl_tick.py [--ticks N] [--packets N] [--repeat N] [--json PATH]
+    .venv/bin/python tools/bench_sitl_tick.py [--ticks N] [--repeat N] [--json PATH]
 """
 
 from __future__ import annotations
@@ -24,7 +25,6 @@ import json
 import os
 import select
 import socket
-import struct
 import sys
 import time
 from collections.abc import Callable
@@ -33,10 +33,10 @@ from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from companion.drivers.packet_serial import Cmd, crc16
+from companion.clock import MonotonicClock
 from sitl_bridge.bridge import Bridge, BridgeConfig, ClockMode
 
-__all__ = ["serial_cpu", "tick_cpu"]
+__all__ = ["serial_tick_cpu", "tick_cpu"]
 
 WARMUP_TICKS = 50
 
@@ -124,62 +124,83 @@ def tick_cpu(ticks: int) -> dict[str, float]:
     }
 
 
-def _client(path: str, packets: int) -> None:
-    """The companion's side: one packet at a time, its reply read before the next."""
-    fd = os.open(path, os.O_RDWR | os.O_NOCTTY)
-    duty = struct.pack(">h", 12000)
-    frames = [
-        (bytes((0x80, Cmd.READ_ENCODER_M1)), 7),
-        (bytes((0x80, Cmd.READ_SPEED_M1)), 7),
-        (bytes((0x80, Cmd.DUTY_M1)) + duty, 1),
-    ]
-    for i in range(packets):
-        frame, reply_bytes = frames[i % len(frames)]
-        if len(frame) > 2:
-            frame += struct.pack(">H", crc16(frame))
-        os.write(fd, frame)
-        got = 0
-        while got < reply_bytes:
-            select.select([fd], [], [])
-            got += len(os.read(fd, 64))
-    os.close(fd)
+def _driver_client(ports: dict[str, str], ticks: int, out_fd: int) -> None:
+    """The companion's RoboClaw driver on the bridge's ptys, a tick's traffic at a time: the
+    feedback round (hip encoders with the knee board, speeds), the knees, the duties; the
+    health once a second of ticks, as the runtime reads it. Its CPU per tick goes to out_fd."""
+    from companion.drivers.roboclaw_actuators import RoboClawActuators
+    from companion.params import load_named, load_vehicle
+    from companion.params.runtime import RuntimeParams
+    from companion.params.wiring import load_wiring
+
+    wiring = load_wiring().with_devices(ports)
+    runtime = load_named("tuning/runtime.yaml", RuntimeParams)
+    health_every = max(1, round(runtime.loop.control_rate_hz))
+    drive = RoboClawActuators.open(
+        wiring, load_vehicle(), MonotonicClock(), runtime.failsafe.roboclaw_serial_timeout_s
+    )
+    duties = dict.fromkeys(wiring.actuators, 0.1)
+    try:
+        t0 = 0.0
+        for k in range(WARMUP_TICKS + ticks):
+            if k == WARMUP_TICKS:
+                t0 = time.process_time()
+            drive.read_feedback()
+            drive.read_knees()
+            drive.set_duties(duties)
+            if k % health_every == 0:
+                drive.read_health()
+        os.write(out_fd, json.dumps({"cpu_s": time.process_time() - t0}).encode())
+    finally:
+        drive.close()
 
 
-def serial_cpu(packets: int) -> dict[str, float]:
+def serial_tick_cpu(ticks: int) -> dict[str, float]:
+    """CPU per tick of the RoboClaw traffic of a companion tick, at both ends: the bridge
+    serving its emulated units (its start-up exchanges included, a few packets in thousands)
+    and the companion's driver, in a child process, asking them."""
     bridge = _lockstep_bridge("planar")
     bus = bridge.bus
+    read_fd, write_fd = os.pipe()
     try:
-        port = "wheels_front"
-        path = bus.ports()[port]
         pid = os.fork()
         if pid == 0:
+            code = 1
             try:
-                _client(path, packets)
+                os.close(read_fd)
+                _driver_client(bus.ports(), ticks, write_fd)
+                code = 0
             finally:
-                os._exit(0)
-        t0 = time.process_time()
+                os._exit(code)
+        os.close(write_fd)
         fds = bus.fds()
+        t0 = time.process_time()
         while True:
             readable, _, _ = select.select(fds, [], [], 0.2)
             if readable:
-                bus.serve(1.0, set(readable))
+                bus.serve(bridge.t_s, set(readable))
             elif os.waitpid(pid, os.WNOHANG)[0] != 0:
                 break
-        cpu = time.process_time() - t0
-        served = sum(bus.unit(port, a).received for a in bridge.wiring.units()[port])
+        cpu_s = time.process_time() - t0
+        report = json.loads(os.read(read_fd, 4096) or b"{}")
     finally:
+        os.close(read_fd)
         bridge.close()
-    return {"serial_cpu_us_per_packet": round(1e6 * cpu / max(served, 1), 2), "packets": served}
+    if "cpu_s" not in report:
+        raise RuntimeError("the companion's RoboClaw driver (child process) gave no figure")
+    return {
+        "serial_bridge_cpu_ms_per_tick": round(1e3 * cpu_s / (WARMUP_TICKS + ticks), 3),
+        "serial_companion_cpu_ms_per_tick": round(1e3 * report["cpu_s"] / ticks, 3),
+    }
 
 
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     p.add_argument("--ticks", type=int, default=1000)
-    p.add_argument("--packets", type=int, default=6000)
     p.add_argument("--repeat", type=int, default=3, help="runs; each figure is the least seen")
     p.add_argument("--json", type=Path, default=None)
     args = p.parse_args()
-    runs = [{**tick_cpu(args.ticks), **serial_cpu(args.packets)} for _ in range(args.repeat)]
+    runs = [{**tick_cpu(args.ticks), **serial_tick_cpu(args.ticks)} for _ in range(args.repeat)]
     # The least CPU time of the runs: other processes only ever add to it (caches, SMT).
     out: dict[str, Any] = {key: min(run[key] for run in runs) for key in runs[0]}
     out["load_average"] = [round(v, 2) for v in os.getloadavg()]
