@@ -65,13 +65,18 @@ class SignalSender:
         self._period_s = 1.0 / rate_hz if rate_hz > 0.0 else 0.0
         self._next_s = 0.0
 
-    def maybe_send(
+    def due(self, t_s: float) -> bool:
+        """Whether `send` at t_s would send: callers build the values only then."""
+        return self._period_s > 0.0 and t_s >= self._next_s
+
+    def send(
         self,
         t_s: float,
         values: Mapping[str, float],
         vectors: Mapping[str, tuple[float, float, float]],
     ) -> bool:
-        if self._period_s <= 0.0 or t_s < self._next_s:
+        """NAMED_VALUE_FLOAT per value, DEBUG_VECT per vector, if due at t_s."""
+        if not self.due(t_s):
             return False
         self._next_s = t_s + self._period_s
         time_boot_ms = round(t_s * 1000.0) & 0xFFFFFFFF

@@ -361,10 +361,11 @@ class Runtime:
             self.announcer.say_on_change("manoeuvre", MAV_SEVERITY_INFO, out.manoeuvre)
         if out.faults:
             self.announcer.say_on_change("fault", MAV_SEVERITY_WARNING, "; ".join(out.faults))
-        named = {name: out.signals.get(key, math.nan) for name, key in out.gcs_signals.items()}
-        named["OVERRUNS"] = float(self.overruns)
-        named["DRIVE_V"] = self.drive_battery_v
-        self.signals.maybe_send(t_s, named, {"CMD_VW": (*out.command_vw, 0.0)})
+        if self.signals.due(t_s):
+            named = {name: out.signals.get(k, math.nan) for name, k in out.gcs_signals.items()}
+            named["OVERRUNS"] = float(self.overruns)
+            named["DRIVE_V"] = self.drive_battery_v
+            self.signals.send(t_s, named, {"CMD_VW": (*out.command_vw, 0.0)})
         if self.runlog is None:
             return
         counters = LoopCounters(

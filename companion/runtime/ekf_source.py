@@ -200,8 +200,8 @@ class EkfSource:
         """Start gate, navigation failsafe and GPS state: decided, logged, told to the GCS."""
         if not status.aligned:
             return
-        if self._signals is not None:
-            self._signals.maybe_send(t_s, status.named_values(), {})
+        if self._signals is not None and self._signals.due(t_s):
+            self._signals.send(t_s, status.named_values(), {})
         if not self.started and status.ready_to_start:
             self.started = True
             self._say(
