@@ -296,13 +296,7 @@ ROWS: tuple[Row, ...] = (
         "reported",
     ),
     Row("sitl", "serial_companion_cpu_ms_per_tick", "  companion CPU", "{:.2f} ms", "reported"),
-    Row(
-        "sitl",
-        "lockstep_ceiling",
-        "strict-lockstep ceiling, truth state",
-        "{:.1f}×",
-        "bound on the 20× above",
-    ),
+    Row("sitl", "lockstep_ceiling", "strict-lockstep ceiling", "{:.1f}×", "bound on the 20× above"),
     Row("sitl", "lockstep_ceiling_ekf", "  with the EKF", "{:.1f}×", "bound on the 20× above"),
     Row(
         "sitl",
