@@ -179,8 +179,7 @@ def sitl(quick: bool, thesis: Section | None, compute: Section | None) -> Sectio
 
 def _lockstep_ceilings(sitl: Section, compute: Section) -> Section:
     """Control period over the CPU of a tick that strict lockstep serialises (sitl's doc)."""
-    from companion.params import load_named
-    from companion.params.runtime import RuntimeParams
+    from companion.params import load_runtime
 
     tick_us, estimator_us = compute.get("tick_cpu_median_us"), compute.get("estimator_median_us")
     if tick_us is None or estimator_us is None:
@@ -189,7 +188,7 @@ def _lockstep_ceilings(sitl: Section, compute: Section) -> Section:
             "lockstep_ceiling_ekf": None,
             "not_measured": "lockstep_ceiling: the compute section gave no companion tick",
         }
-    period_ms = 1e3 / load_named("tuning/runtime.yaml", RuntimeParams).loop.control_rate_hz
+    period_ms = 1e3 / load_runtime().loop.control_rate_hz
     wire_ms = (
         sitl["bridge_to_ls_tick_cpu_ms"]
         + sitl["serial_bridge_cpu_ms_per_tick"]

@@ -129,12 +129,11 @@ def _driver_client(ports: dict[str, str], ticks: int, out_fd: int) -> None:
     feedback round (hip encoders with the knee board, speeds), the knees, the duties; the
     health once a second of ticks, as the runtime reads it. Its CPU per tick goes to out_fd."""
     from companion.drivers.roboclaw_actuators import RoboClawActuators
-    from companion.params import load_named, load_vehicle
-    from companion.params.runtime import RuntimeParams
+    from companion.params import load_runtime, load_vehicle
     from companion.params.wiring import load_wiring
 
     wiring = load_wiring().with_devices(ports)
-    runtime = load_named("tuning/runtime.yaml", RuntimeParams)
+    runtime = load_runtime()
     health_every = max(1, round(runtime.loop.control_rate_hz))
     drive = RoboClawActuators.open(
         wiring, load_vehicle(), MonotonicClock(), runtime.failsafe.roboclaw_serial_timeout_s

@@ -66,7 +66,7 @@ class SignalSender:
         self._next_s = 0.0
 
     def due(self, t_s: float) -> bool:
-        """Whether `send` at t_s would send: callers build the values only then."""
+        """Whether the signals are due at t_s: callers build the values and `send` only then."""
         return self._period_s > 0.0 and t_s >= self._next_s
 
     def send(
@@ -74,10 +74,8 @@ class SignalSender:
         t_s: float,
         values: Mapping[str, float],
         vectors: Mapping[str, tuple[float, float, float]],
-    ) -> bool:
-        """NAMED_VALUE_FLOAT per value, DEBUG_VECT per vector, if due at t_s."""
-        if not self.due(t_s):
-            return False
+    ) -> None:
+        """NAMED_VALUE_FLOAT per value, DEBUG_VECT per vector; the next is due a period on."""
         self._next_s = t_s + self._period_s
         time_boot_ms = round(t_s * 1000.0) & 0xFFFFFFFF
         for name, value in values.items():
@@ -88,4 +86,3 @@ class SignalSender:
             self._mav.debug_vect_send(
                 name[:NAMED_VALUE_LEN].encode("ascii"), round(t_s * 1e6), x, y, z
             )
-        return True
