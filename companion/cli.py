@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import argparse
 import logging
-import signal
 import sys
+import threading
 from pathlib import Path
 from typing import Any
 
@@ -33,6 +33,7 @@ from companion.runtime.loops import run_lockstep, run_realtime
 from companion.runtime.nav import NavSource
 from companion.runtime.pipeline import ControlPipeline, IdlePipeline
 from companion.security import SigningKey, SigningKeyError, read_key_file, write_key_file
+from companion.stop_signals import stop_on_signals
 
 __all__ = ["build_parser", "main"]
 
@@ -271,14 +272,7 @@ def main(argv: list[str] | None = None) -> int:
             lambda: registry.get("companion").failsafe.resume_on_recovery,
         )
     runtime = Runtime(config, clock, registry, link, actuators, pipeline, nav_source, coop)
-    stopping = False
-
-    def _stop(signum: int, _frame: Any) -> None:
-        nonlocal stopping
-        stopping = True
-
-    signal.signal(signal.SIGTERM, _stop)
-    signal.signal(signal.SIGINT, _stop)
+    stopping = threading.Event()
     log.info(
         "companion running: %s, %s, state from %s, logs in %s",
         args.autopilot,
@@ -286,18 +280,21 @@ def main(argv: list[str] | None = None) -> int:
         args.state_source,
         run_dir,
     )
-    try:
-        if args.lockstep:
-            run_lockstep(runtime, lambda: stopping)
-        else:
-            run_realtime(runtime, lambda: stopping)
-    finally:
-        runtime.close()
-        if key is not None and key_path is not None:
-            # The timestamp never goes backwards across restarts (MAVLink signing).
-            write_key_file(key_path, SigningKey(key.key, link.signing_timestamp_10us))
-            log.info("signing: %s; timestamp saved to %s", link.signing_counts(), key_path)
-        log.info("companion stopped after %d ticks, %d overruns", runtime.ticks, runtime.overruns)
+    with stop_on_signals(stopping.set):
+        try:
+            if args.lockstep:
+                run_lockstep(runtime, stopping.is_set)
+            else:
+                run_realtime(runtime, stopping.is_set)
+        finally:
+            runtime.close()
+            if key is not None and key_path is not None:
+                # The timestamp never goes backwards across restarts (MAVLink signing).
+                write_key_file(key_path, SigningKey(key.key, link.signing_timestamp_10us))
+                log.info("signing: %s; timestamp saved to %s", link.signing_counts(), key_path)
+            log.info(
+                "companion stopped after %d ticks, %d overruns", runtime.ticks, runtime.overruns
+            )
     return 0
 
 

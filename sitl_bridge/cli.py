@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 import logging
 import math
-import signal
 import sys
 from pathlib import Path
 
@@ -13,6 +12,7 @@ from companion.clock import MonotonicClock
 from companion.frames import GeoPoint
 from companion.params.schema import ParamError
 from companion.security import SigningKeyError, read_key_file
+from companion.stop_signals import stop_on_signals
 from sitl_bridge.bridge import DEFAULT_HOME, Bridge, BridgeConfig, BridgeError, ClockMode
 from sitl_bridge.mavlink.links import AUTOPILOT_SYSTEM, LinkError
 from sitl_bridge.mavlink.modes import Flavour
@@ -246,21 +246,20 @@ def main(argv: list[str] | None = None) -> int:
             link.guard_with(guard)
     for name, path in bridge.ports().items():
         print(f"{name} {path}", flush=True)
-    signal.signal(signal.SIGINT, lambda *_: bridge.stop())
-    signal.signal(signal.SIGTERM, lambda *_: bridge.stop())
     print(
         f"anacleto-sitl: {args.autopilot} on {args.gcs} and {args.companion}, clock {args.clock}"
         + (f", signing on {args.signing_links}" if key is not None else ""),
         flush=True,
     )
-    try:
-        bridge.run()
-    finally:
+    with stop_on_signals(bridge.stop):
         try:
-            guard.save()
-        except SigningKeyError as exc:
-            print(f"anacleto-sitl: {exc}", file=sys.stderr)
-        bridge.close()
+            bridge.run()
+        finally:
+            try:
+                guard.save()
+            except SigningKeyError as exc:
+                print(f"anacleto-sitl: {exc}", file=sys.stderr)
+            bridge.close()
     return 0
 
 

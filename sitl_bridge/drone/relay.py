@@ -25,6 +25,8 @@ from typing import Any
 
 from pymavlink import mavutil
 
+from companion.stop_signals import ignore_stop_signals
+
 __all__ = ["forward", "main"]
 
 
@@ -76,6 +78,7 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         for link in (bridge, companion, gcs):
             link.close()
+        ignore_stop_signals()
 
 
 if __name__ == "__main__":

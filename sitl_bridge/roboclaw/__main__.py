@@ -11,13 +11,13 @@ from __future__ import annotations
 
 import argparse
 import logging
-import signal
 import threading
 from pathlib import Path
 
 from companion.clock import MonotonicClock
 from companion.params import load_vehicle
 from companion.params.wiring import load_wiring
+from companion.stop_signals import stop_on_signals
 from sitl_bridge.roboclaw.bus import RoboClawBus
 from sitl_bridge.roboclaw.serve import ServeThread
 
@@ -34,9 +34,8 @@ def main(argv: list[str] | None = None) -> int:
 
     clock = MonotonicClock()
     done = threading.Event()
-    signal.signal(signal.SIGINT, lambda *_: done.set())
-    signal.signal(signal.SIGTERM, lambda *_: done.set())
-    with RoboClawBus(load_wiring(args.wiring), load_vehicle(), clock) as bus:
+    bus = RoboClawBus(load_wiring(args.wiring), load_vehicle(), clock)
+    with stop_on_signals(done.set), bus:
         bus.write_ports_file(args.ports_file)
         for name, path in bus.ports().items():
             print(f"{name:14s} {path}")
