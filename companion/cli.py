@@ -21,10 +21,11 @@ from companion.clock import Clock, ManualClock, MonotonicClock
 from companion.gcs.registry import ParamRegistry
 from companion.geometry import Wheel
 from companion.link.autopilot import AutopilotLink, LinkError
+from companion.link.streams import STATE_SOURCES
 from companion.params import ParamError, load_vehicle, params_dir
 from companion.params.vehicle import VehicleParams
 from companion.params.wiring import Actuator
-from companion.runtime.app import STATE_SOURCES, Runtime, RuntimeConfig
+from companion.runtime.app import Runtime, RuntimeConfig
 from companion.runtime.coop_binding import RuntimeCoop, open_coop
 from companion.runtime.cores import tuning_sets
 from companion.runtime.drive import DrivePipeline
@@ -174,8 +175,7 @@ def _next_run_dir(root: Path) -> Path:
 def _pipeline(registry: ParamRegistry, vehicle: VehicleParams, backend: str) -> ControlPipeline:
     """Guidance and motion control when their parameters are in the tree, else idle; the
     suspension and traction loops when theirs are and the backend drives leg motors."""
-    names = {e.set_name for e in registry.entries}
-    if {"guidance", "control"} <= names:
+    if "guidance" in registry and "control" in registry:
         battery = vehicle.battery
         legs = backend == "roboclaw"  # autopilot-outputs: two throttles, no leg motors
         if not legs:
@@ -185,8 +185,8 @@ def _pipeline(registry: ParamRegistry, vehicle: VehicleParams, backend: str) -> 
             lambda: registry.get("guidance"),
             lambda: registry.get("control"),
             0.5 * (battery.voltage_full_v + battery.voltage_empty_v),
-            (lambda: registry.get("suspension")) if legs and "suspension" in names else None,
-            (lambda: registry.get("traction")) if legs and "traction" in names else None,
+            (lambda: registry.get("suspension")) if legs and "suspension" in registry else None,
+            (lambda: registry.get("traction")) if legs and "traction" in registry else None,
         )
     missing = "guidance/control parameters missing: wheels held at zero"
     log.error("%s", missing)
@@ -258,8 +258,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     nav_source: NavSource | None = None
     if args.state_source == "ekf":
-        names = {e.set_name for e in registry.entries}
-        if "estimation" not in names:
+        if "estimation" not in registry:
             print(
                 "anacleto-companion: --state-source ekf needs tuning/estimation.yaml",
                 file=sys.stderr,

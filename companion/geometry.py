@@ -19,6 +19,7 @@ __all__ = [
     "knee_frd_m",
     "nominal_geometry",
     "wheel_centre_frd_m",
+    "wheel_centre_from_knee_frd_m",
     "wheel_geometry",
 ]
 
@@ -72,8 +73,20 @@ def knee_frd_m(
 def wheel_centre_frd_m(
     vehicle: VehicleParams, wheel: Wheel, alpha_rad: float, beta_rad: float
 ) -> tuple[float, float, float]:
-    """Wheel centre from the leg angles: the lower link points at α − β from the vertical."""
-    kx, ky, kz = knee_frd_m(vehicle, wheel, alpha_rad)
+    """Wheel centre from the leg angles."""
+    knee = knee_frd_m(vehicle, wheel, alpha_rad)
+    return wheel_centre_from_knee_frd_m(vehicle, wheel, knee, alpha_rad, beta_rad)
+
+
+def wheel_centre_from_knee_frd_m(
+    vehicle: VehicleParams,
+    wheel: Wheel,
+    knee_m: tuple[float, float, float],
+    alpha_rad: float,
+    beta_rad: float,
+) -> tuple[float, float, float]:
+    """Wheel centre from the knee's place: the lower link points at α − β from the vertical."""
+    kx, ky, kz = knee_m
     lb = vehicle.leg.lower_length_m
     phi = alpha_rad - beta_rad
     return (kx + wheel.x_sign * lb * math.sin(phi), ky, kz + lb * math.cos(phi))

@@ -2,7 +2,7 @@
 
 Each physics step: every motor's duty (RoboClaw, or the autopilot's side throttle on the
 wheels) becomes armature voltage (duty × pack voltage), the DC motor model gives its torque at
-its shaft's speed (`sitl_bridge.plants.drivetrain`), the pack supplies the electrical power
+its shaft's speed (`sitl_bridge.motor`), the pack supplies the electrical power
 plus the idle load (`sitl_bridge.power`, `sitl_bridge.battery`). Each tick: the encoder counts
 and speeds, the motor currents, the knee angles and the pack voltage go back to the emulated
 controllers (sitl_bridge/README.md, "Serial ports").
@@ -57,12 +57,12 @@ class Actuation:
         self._idle_w = idle_load_w
         self._wheel = {w: Actuator.wheel_motor(w) for w in _WHEELS}
         self._leg = {w: Actuator.leg_motor(w) for w in _WHEELS}
-        self._keys = {a: a.key for a in (*self._wheel.values(), *self._leg.values())}
         self._wheel_cpr = counts_per_rad(vehicle, ActuatorKind.WHEEL)
         self._leg_cpr = counts_per_rad(vehicle, ActuatorKind.LEG)
         self._energy = EnergyMeter()  # energy per motor, for battery sizing (thesis §10)
         self._corners = tuple((w, self._wheel[w].key, self._leg[w].key) for w in _WHEELS)
-        self._currents: dict[str, float] = dict.fromkeys(self._keys.values(), 0.0)
+        # Each motor's armature current over the last step, by key.
+        self._currents = {a.key: 0.0 for a in (*self._wheel.values(), *self._leg.values())}
 
     def leg_duties(self, bus: RoboClawBus) -> dict[Wheel, float]:
         return {w: bus.duty(self._leg[w]) for w in _WHEELS}
@@ -100,11 +100,6 @@ class Actuation:
         plant.step(dt_s, wheel_torque, leg_torque)
 
     @property
-    def currents(self) -> dict[Actuator, float]:
-        """Each motor's armature current over the last step."""
-        return {a: self._currents[key] for a, key in self._keys.items()}
-
-    @property
     def power(self) -> PowerLedger:
         """Energy per motor up to the last step."""
         return self._energy.ledger()
@@ -112,21 +107,21 @@ class Actuation:
     def feed_back(self, plant: Plant, bus: RoboClawBus, battery_v: float) -> None:
         """Encoders, speeds, currents, knee angles and pack voltage to the controllers."""
         t = plant.truth()
-        for w in _WHEELS:
+        for w, wheel_key, leg_key in self._corners:
             wt, lt = t.wheels[w], t.legs[w]
-            wheel, leg = self._wheel[w], self._leg[w]
+            leg = self._leg[w]
             bus.set_feedback(
-                wheel,
+                self._wheel[w],
                 round(wt.spin_angle_rad * self._wheel_cpr),
                 round(wt.spin_rate_radps * self._wheel_cpr),
-                self._currents[self._keys[wheel]],
+                self._currents[wheel_key],
             )
             bus.set_feedback(
                 leg,
                 # The hips read 0 at their homing stop (wiring alpha_at_zero_deg), as on the rover.
                 encoder_counts(self._wiring.actuators[leg], lt.alpha_rad, self._leg_cpr),
                 round(lt.alpha_rate_radps * self._leg_cpr),
-                self._currents[self._keys[leg]],
+                self._currents[leg_key],
             )
         bus.set_knee_angles({w: t.legs[w].beta_rad for w in _WHEELS})
         bus.set_battery_v(battery_v)

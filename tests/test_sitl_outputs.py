@@ -15,9 +15,9 @@ os.environ.setdefault("MAVLINK20", "1")
 
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mav
+from test_sitl_commands import GCS, HOME, _from
 
 from companion.clock import ManualClock
-from companion.frames import GeoPoint
 from companion.params import load_named
 from companion.params.schema import ParamError, defaults
 from sitl_bridge.mavlink.autopilot import Autopilot, SensorHealth
@@ -27,17 +27,9 @@ from sitl_bridge.mavlink.streams import Scheduler
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "tools"))
-GCS = (255, 190)
 COMPANION = (1, 191)
-HOME = GeoPoint(50.866, 20.628, 260.0)
 HEALTHY = SensorHealth(gps_fix_type=3, battery_remaining_frac=1.0)
 IGNORE = 65535
-
-
-def _from(msg: mav.MAVLink_message, src: tuple[int, int] = GCS) -> mav.MAVLink_message:
-    """Pack and parse `msg` as sent by `src`, as the bridge receives it."""
-    sender = mav.MAVLink(None, srcSystem=src[0], srcComponent=src[1])
-    return mav.MAVLink(None).parse_char(msg.pack(sender))
 
 
 def _autopilot(**outputs: int) -> Autopilot:

@@ -156,9 +156,14 @@ def sitl(quick: bool, thesis: Section | None, compute: Section | None) -> Sectio
     }
     ticks = 200 if quick else 1000
     split = tick_cpu(ticks)
-    for key in ("tick_cpu_ms", "to_ls_tick_cpu_ms", "physics_cpu_ms", "telemetry_cpu_ms"):
+    for key in (
+        "tick_cpu_ms",
+        "to_ls_tick_cpu_ms",
+        "physics_cpu_ms",
+        "telemetry_cpu_ms",
+        "rest_cpu_ms",
+    ):
         out[f"bridge_{key}"] = split[key]
-    out["bridge_rest_cpu_ms"] = split["rest_cpu_ms"]
     out.update(serial_tick_cpu(ticks))
     out.update(_lockstep_ceilings(out, compute or {}))
     runs = (thesis or {}).get("_sitl_runs") or {}

@@ -31,6 +31,7 @@ from companion.params.wiring import LinkParams, load_wiring
 from companion.runtime.params import CompanionParams
 from sitl_bridge.bridge import DEFAULT_HOME
 from sitl_bridge.mavlink.config import BridgeParams
+from sitl_bridge.mavlink.servo_outputs import FUNCTION_NONE, FUNCTION_RCIN1
 from sitl_bridge.params import SimParams
 from sitl_bridge.sensors import SensorParams
 
@@ -43,9 +44,6 @@ __all__ = [
     "run_directory",
     "write_truth",
 ]
-
-
-RCIN_BASE = 50  # ArduPilot SERVOn_FUNCTION 50 + n: RCINn, RC input n passed through
 
 
 def _reply_timeout_max_s() -> float:
@@ -149,8 +147,8 @@ def _wire_autopilot_outputs(opts: RunOptions, target: Path) -> None:
         bridge.outputs,
         left_output=ao.left_servo,
         right_output=ao.right_servo,
-        left_function=RCIN_BASE + ao.left_servo if rc else 0,
-        right_function=RCIN_BASE + ao.right_servo if rc else 0,
+        left_function=FUNCTION_RCIN1 - 1 + ao.left_servo if rc else FUNCTION_NONE,
+        right_function=FUNCTION_RCIN1 - 1 + ao.right_servo if rc else FUNCTION_NONE,
         gcs_sysid=companion.link.autopilot_sysid if rc else bridge.outputs.gcs_sysid,
     )
     (target / "sim" / "bridge.yaml").write_text(

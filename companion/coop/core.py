@@ -247,18 +247,18 @@ def _rover_follows(
     fence: _Fencer,
 ) -> tuple[float, CoopOutput]:
     """(bearing, output): the rover holds a standoff point on the circle of `standoff_m` about
-        the drone, behind it on its course (PX4 follow-me's offset relative to the target's course;
-        ArduPilot's FOLL_OFS_TYPE 1 with the course for the heading). The point's bearing from the
-        drone starts where the rover is (AP_Follow's offsets taken from the first distance) and
-        swings toward behind the drone's course at most `swing_rate_radps`, so at the drone's
-        turns the point goes round the drone on the circle rather than through it; held while the
-        drone is slower than `leader_stopped_mps` (no course). The rover's desired velocity is the
-        point's plus `distance_gain_per_s` × its position error (geometry.pursuit_velocity); its
-        target is an aim point `aim_distance_m` along it, driven through at its speed (capped at
-        the rover's), so it never stops and pivots at each update. Inside the standoff it never
-    moves toward the drone (the pursuit's approach dropped). A desired speed below
-        `min_speed_mps` holds the rover where it is; so does a stopped drone within the standoff
-        (the rover does not back away from a drone that has stopped)."""
+    the drone, behind it on its course (PX4 follow-me's offset relative to the target's course;
+    ArduPilot's FOLL_OFS_TYPE 1 with the course for the heading). The point's bearing from the
+    drone starts where the rover is (AP_Follow's offsets taken from the first distance) and
+    swings toward behind the drone's course at most `swing_rate_radps`, so at the drone's turns
+    the point goes round the drone on the circle rather than through it; held while the drone is
+    slower than `leader_stopped_mps` (no course). The rover's desired velocity is the point's
+    plus `distance_gain_per_s` × its position error (geometry.pursuit_velocity); its target is an
+    aim point `aim_distance_m` along it, driven through at its speed (capped at the rover's), so
+    it never stops and pivots at each update. Inside the standoff it closes on the drone no
+    faster than the drone draws away (geometry.without_approach). A desired speed below
+    `min_speed_mps` holds the rover where it is; so does a stopped drone within the standoff
+    (the rover does not back away from a drone that has stopped)."""
     f = params.follow
     # The drone's position projected to now on its velocity, as ArduPilot's AP_Follow does:
     # the fix is up to one telemetry period old (10 Hz: 0.035 m at 0.35 m/s).

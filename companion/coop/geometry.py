@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 
+from companion.frames import wrap_pi
 from companion.mission.fence import Fence, path_inside, point_inside
 
 __all__ = [
@@ -87,12 +88,6 @@ def standoff_point(follower: Point, leader: Point, standoff_m: float) -> Point:
 def bearing_rad(origin: Point, p: Point) -> float:
     """Bearing of `p` from `origin`, clockwise from north (NE axes), in (−π, π]."""
     return math.atan2(p[1] - origin[1], p[0] - origin[0])
-
-
-def wrap_pi(angle_rad: float) -> float:
-    """The angle in (−π, π]."""
-    a = math.remainder(angle_rad, math.tau)
-    return math.pi if a == -math.pi else a
 
 
 def swing_toward(bearing_rad: float, goal_rad: float, max_step_rad: float) -> float:

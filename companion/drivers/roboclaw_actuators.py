@@ -220,12 +220,12 @@ class RoboClawActuators:
         try:
             due = self._tick_encoder_units | (self._units.keys() - self._encoders.keys())
             starts = self._read_starts(Cmd.READ_ENCODERS, 8, due)
-            self._encoders.update(self._overlapped(starts, knees, self._keep_knees))
+            self._encoders.update(self._overlapped(starts, knees, self._take_knees))
             encoders = self._encoders
         finally:
-            if knees is not None and board is not None and self._knees_taken is None:
+            if knees is not None and self._knees_taken is None:
                 # The round failed before it read the knees: their answer on its own.
-                self._knees_taken = self._finish_knees(board, knees[1])
+                self._take_knees(knees[1])
         speeds = self._read_all(Cmd.READ_AVERAGE_SPEEDS, 8)
         if not self._currents:
             self._currents = self._read_all(Cmd.READ_CURRENTS, 4)
@@ -255,22 +255,19 @@ class RoboClawActuators:
             )
         return out
 
-    def _keep_knees(self, pending: PendingExchange, outcome: Any) -> None:
-        if self.knees is not None:
-            self._knees_taken = self._finish_knees(self.knees, pending, outcome)
-
-    @staticmethod
-    def _finish_knees(
-        board: KneeSensorBoard, pending: PendingExchange, outcome: Any = None
-    ) -> KneeReading | Exception:
-        """The board's reading from its first attempt's `outcome` (or, None, a wait of its
-        own), or the error it ended with."""
+    def _take_knees(self, pending: PendingExchange, outcome: Any = None) -> None:
+        """Keep for `read_knees` the board's reading from its first attempt's `outcome` (or,
+        None, a wait of its own), or the error it ended with."""
+        board = self.knees
+        if board is None:
+            return
         try:
             if outcome is None:
-                return board.finish_read(pending)
-            return board.conclude_read(pending, outcome)
+                self._knees_taken = board.finish_read(pending)
+            else:
+                self._knees_taken = board.conclude_read(pending, outcome)
         except Exception as exc:  # kept for read_knees, which reports it; feedback goes on
-            return exc
+            self._knees_taken = exc
 
     def _read_starts(
         self, command: Cmd, data_bytes: int, keys: AbstractSet[UnitKey] | None = None

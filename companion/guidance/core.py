@@ -148,7 +148,7 @@ def step(
         l1.distance_to_end_m,
         inputs.is_final,
         new_leg,
-        params.manoeuvre,
+        m,
         along_heading_m=along_heading,
         ground_speed_mps=ground_speed,
     )

@@ -73,34 +73,31 @@ class Actuator:
 
     @classmethod
     def wheel_motor(cls, wheel: Wheel) -> Actuator:
-        return _WHEEL_MOTORS[wheel] if cls is Actuator else cls(ActuatorKind.WHEEL, wheel)
+        return _WHEEL_MOTORS[wheel]
 
     @classmethod
     def leg_motor(cls, wheel: Wheel) -> Actuator:
-        return _LEG_MOTORS[wheel] if cls is Actuator else cls(ActuatorKind.LEG, wheel)
+        return _LEG_MOTORS[wheel]
 
     @property
     def key(self) -> str:
         """Name in the wiring file: `wheel_2`, `leg_4`."""
-        return _KEYS.get(self) or f"{self.kind.value}_{int(self.wheel)}"
+        return _KEYS[self]
 
     @classmethod
     def from_key(cls, key: str) -> Actuator:
         kind, _, number_text = key.partition("_")
         try:
-            made = cls(ActuatorKind(kind), Wheel(int(number_text)))
+            return _MOTORS[ActuatorKind(kind)][Wheel(int(number_text))]
         except ValueError as exc:
             raise ParamError(f"{key!r} is not wheel_1..wheel_4 or leg_1..leg_4") from exc
-        return _SHARED.get(made, made) if cls is Actuator else made
 
 
-_WHEEL_MOTORS = {w: Actuator(ActuatorKind.WHEEL, w) for w in Wheel}
-_LEG_MOTORS = {w: Actuator(ActuatorKind.LEG, w) for w in Wheel}
-_KEYS = {
-    a: f"{a.kind.value}_{int(a.wheel)}" for a in (*_WHEEL_MOTORS.values(), *_LEG_MOTORS.values())
-}
-_SHARED = {a: a for a in (*_WHEEL_MOTORS.values(), *_LEG_MOTORS.values())}
-ALL_ACTUATORS = tuple(_SHARED[Actuator(k, w)] for k in ActuatorKind for w in Wheel)
+# The one shared instance of each motor (class doc), by kind and corner.
+_MOTORS = {k: {w: Actuator(k, w) for w in Wheel} for k in ActuatorKind}
+_WHEEL_MOTORS, _LEG_MOTORS = _MOTORS[ActuatorKind.WHEEL], _MOTORS[ActuatorKind.LEG]
+ALL_ACTUATORS = tuple(a for motors in _MOTORS.values() for a in motors.values())
+_KEYS = {a: f"{a.kind.value}_{int(a.wheel)}" for a in ALL_ACTUATORS}
 
 
 @dataclass(frozen=True)

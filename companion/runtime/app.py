@@ -46,7 +46,7 @@ from companion.runtime.nav import AutopilotNav, NavSource, NavState, TruthNav
 from companion.runtime.pipeline import ControlInputs, ControlOutput, ControlPipeline
 from companion.runtime.runlog import LoopCounters, RunLog, tick_row
 
-__all__ = ["STATE_SOURCES", "Runtime", "RuntimeConfig"]
+__all__ = ["Runtime", "RuntimeConfig"]
 
 log = logging.getLogger(__name__)
 
@@ -220,15 +220,10 @@ class Runtime:
         if self.coop is not None:
             fence = self.geofence.fence
             self.target = self.coop.tick(t_s, nav, self.reference, mode, fence, self.target)
-        activity = choose_activity(
-            self.link.connected,
-            bool(status and status.armed),
-            mode,
-            self.link.flavour,
-            self._mode_since_s,
-            self.target,
-        )
         armed = bool(status and status.armed)
+        activity = choose_activity(
+            self.link.connected, armed, mode, self.link.flavour, self._mode_since_s, self.target
+        )
         resume = self.companion.failsafe.resume_on_recovery
         self.recovery, said = recovery_step(self.recovery, self.link.connected, armed, mode, resume)
         if said is not None:

@@ -20,6 +20,7 @@ import logging
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from typing import NamedTuple
 
 from companion.control.motor_map import duty_for_torque
 from companion.control.skid import SideTorques, equal_split
@@ -46,13 +47,37 @@ log = logging.getLogger(__name__)
 
 Vec3 = tuple[float, float, float]
 
+
+class _WheelSignals(NamedTuple):
+    """One corner's signal names."""
+
+    wheel_torque: str
+    alpha: str
+    beta: str
+    leg_torque: str
+    load: str
+
+
+_WHEELS = tuple(Wheel)
+# Per wheel its signal names, made once.
+_NAMES = {
+    w: _WheelSignals(
+        f"wheel_torque_{int(w)}_nm",
+        f"alpha_{int(w)}_rad",
+        f"beta_{int(w)}_rad",
+        f"leg_torque_{int(w)}_nm",
+        f"load_{int(w)}_n",
+    )
+    for w in _WHEELS
+}
+
 # Run-log columns of the chassis loops (SI, units in the names).
 CHASSIS_SIGNALS: tuple[str, ...] = (
-    *(f"leg_torque_{int(w)}_nm" for w in Wheel),
-    *(f"wheel_torque_{int(w)}_nm" for w in Wheel),
-    *(f"load_{int(w)}_n" for w in Wheel),
-    *(f"alpha_{int(w)}_rad" for w in Wheel),
-    *(f"beta_{int(w)}_rad" for w in Wheel),
+    *(_NAMES[w].leg_torque for w in _WHEELS),
+    *(_NAMES[w].wheel_torque for w in _WHEELS),
+    *(_NAMES[w].load for w in _WHEELS),
+    *(_NAMES[w].alpha for w in _WHEELS),
+    *(_NAMES[w].beta for w in _WHEELS),
     "ride_height_m",
     "pitch_error_rad",
     "roll_error_rad",
@@ -192,34 +217,22 @@ class ChassisLoop:
 
     def signals(self) -> dict[str, float]:
         out: dict[str, float] = {
-            _NAMES[w][0]: self._wheel_torque[w] for w in _WHEELS if w in self._wheel_torque
+            _NAMES[w].wheel_torque: self._wheel_torque[w]
+            for w in _WHEELS
+            if w in self._wheel_torque
         }
         if self._legs is not None:
             for w, leg in self._legs.legs.items():
                 names = _NAMES[w]
-                out[names[1]] = leg.alpha_rad
-                out[names[2]] = leg.beta_rad
+                out[names.alpha] = leg.alpha_rad
+                out[names.beta] = leg.beta_rad
         if self.last is not None:
             torque, loads = self.last.leg_torque_nm, self.last.loads.normal_load_n
             for w in _WHEELS:
                 names = _NAMES[w]
-                out[names[3]] = torque[w]
-                out[names[4]] = loads[w]
+                out[names.leg_torque] = torque[w]
+                out[names.load] = loads[w]
             out["ride_height_m"] = self.last.status.ride_height_m
             out["pitch_error_rad"] = self.last.status.pitch_error_rad
             out["roll_error_rad"] = self.last.status.roll_error_rad
         return out
-
-
-_WHEELS = tuple(Wheel)
-# Per wheel: the signal names of its wheel torque, α, β, leg torque and load, made once.
-_NAMES = {
-    w: (
-        f"wheel_torque_{int(w)}_nm",
-        f"alpha_{int(w)}_rad",
-        f"beta_{int(w)}_rad",
-        f"leg_torque_{int(w)}_nm",
-        f"load_{int(w)}_n",
-    )
-    for w in _WHEELS
-}

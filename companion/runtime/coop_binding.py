@@ -76,7 +76,7 @@ class RuntimeCoop:
     def __init__(
         self, params: CoopParams, drone: VehicleLink, clock: Clock, autopilot_sysid: int
     ) -> None:
-        self.params = params
+        self._params = params  # until bound: then the service's (`params`)
         self.clock = clock
         self.sysid = autopilot_sysid
         self._drone = drone
@@ -96,9 +96,13 @@ class RuntimeCoop:
         the live parameter set (the GCS registry's)."""
         self._link = link
         self._live = params
-        if params is not None:
-            self.params = params()
-        self.service = CoopService(self.params, self._drone, self.clock, say)
+        initial = self.params if params is None else params()
+        self.service = CoopService(initial, self._drone, self.clock, say)
+
+    @property
+    def params(self) -> CoopParams:
+        """The parameters in use: the service's once bound (the live set's at the last tick)."""
+        return self._params if self.service is None else self.service.params
 
     def _bound(self) -> tuple[AutopilotLink, CoopService]:
         if self._link is None or self.service is None:
@@ -141,7 +145,7 @@ class RuntimeCoop:
         """The runtime's GUIDED target after this tick's cooperation step (module doc)."""
         link, service = self._bound()
         if self._live is not None:
-            self.params = service.params = self._live()
+            service.params = self._live()
         fix = VehicleFix(nav.north_m, nav.east_m, 0.0, *nav.vel_ne_mps) if nav.valid else None
         order = service.tick(RoverView(t_s, reference, fix, link.connected, fence))
         if order is not None and order.hold:

@@ -213,12 +213,15 @@ class DrivePipeline:
             faults=faults,
         )
 
-    def _spin(self, inputs: ControlInputs, v: float, w: float) -> dict[Wheel, float]:
+    def _spin(
+        self, inputs: ControlInputs, speed_mps: float, yaw_rate_radps: float
+    ) -> dict[Wheel, float]:
         """Each wheel's spin: its encoder when there is one, else from the body's forward
-        speed `v` (m/s) and yaw rate `w` (rad/s) without slip (thesis eq. 3.6)."""
+        speed and yaw rate without slip (thesis eq. 3.6)."""
         spin: dict[Wheel, float] = {}
         r = self._vehicle.wheel.radius_m
         c = self._vehicle.half_track_m
+        v, w = speed_mps, yaw_rate_radps
         for wheel, actuator in self._wheel_actuators:
             fb = inputs.feedback.get(actuator)
             if fb is not None and math.isfinite(fb.speed_radps):

@@ -160,10 +160,6 @@ def step(
     contacts = geo.contacts_frd_m
     com = geo.com_frd_m
     measured_s = params.loads.use_accelerometer and inputs.specific_force_frd_mps2 is not None
-    if measured_s:
-        s = np.array(inputs.specific_force_frd_mps2)
-    else:
-        s = np.array(specific_force_at_rest_frd_mps2(inputs.attitude))
 
     loads, closure_n, hip_gravity = _estimate(
         vehicle,
@@ -194,37 +190,40 @@ def step(
     # which is zero (t = n × ŷ).
     n0, n2 = float(n[0]), float(n[2])
     t0, t2 = float(t[0]), float(t[2])
-    neg_s = -s
+    if hip_gravity is None:  # the estimate had no measurement rows, which need it
+        s = (
+            np.array(inputs.specific_force_frd_mps2)
+            if measured_s
+            else np.array(specific_force_at_rest_frd_mps2(inputs.attitude))
+        )
+        hip_gravity = [gravity_torques_nm(vehicle, jacs[w], -s)[0] for w in _WHEELS]
     feedforward = [0.0] * 4
-    ff_drive = params.mixing.traction_feedforward and inputs.wheel_torque_nm is not None
+    wheel_torque = inputs.wheel_torque_nm if params.mixing.traction_feedforward else None
     for i, w in enumerate(_WHEELS):
         jac = jacs[w]
         xs = jac.x_sign
         hx, hz = float(jac.hip_m[0]), float(jac.hip_m[2])
         px, pz = float(contacts[w][0]), float(contacts[w][2])
         ja0, ja2 = xs * (pz - hz), -xs * (px - hx)  # J_α at the contact
-        hip_g = (
-            hip_gravity[i]
-            if hip_gravity is not None
-            else gravity_torques_nm(vehicle, jac, neg_s)[0]
-        )
         drive_n = 0.0
-        if ff_drive and inputs.wheel_torque_nm is not None:
+        if wheel_torque is not None:
             # What the contact can push back with (companion.suspension.loads): beyond it the
             # wheel spins up and the leg feels no more than μ N. N from the geometry alone:
             # from the estimate, whose hip rows see this feed-forward, the two would feed
             # each other on the wheels traction control loads most.
             grip_n = params.loads.friction_coefficient * max(0.0, static_n[i])
-            drive_n = inputs.wheel_torque_nm[w] / vehicle.wheel.radius_m
+            drive_n = wheel_torque[w] / vehicle.wheel.radius_m
             drive_n = max(-grip_n, min(grip_n, drive_n))
-        feedforward[i] = -(ja0 * n0 + ja2 * n2) * base[i] - (ja0 * t0 + ja2 * t2) * drive_n - hip_g
-        if ff_drive and inputs.wheel_torque_nm is not None:
+        feedforward[i] = (
+            -(ja0 * n0 + ja2 * n2) * base[i] - (ja0 * t0 + ja2 * t2) * drive_n - hip_gravity[i]
+        )
+        if wheel_torque is not None:
             # The compaction resistance through the axle (companion.suspension.loads).
             g = travel_sign(
                 params.loads,
                 vehicle.wheel.radius_m,
                 None if inputs.wheel_spin_radps is None else inputs.wheel_spin_radps[w],
-                inputs.wheel_torque_nm[w],
+                wheel_torque[w],
                 static_n[i],
             )
             resist_n = -params.loads.rolling_resistance * static_n[i] * g
@@ -236,7 +235,8 @@ def step(
     roll_sp = params.roll.target_rad if sp.roll_rad is None else sp.roll_rad
     height_sp = params.height.target_m if sp.ride_height_m is None else sp.ride_height_m
     roll_rate, pitch_rate = _euler_rates(inputs.attitude, inputs.omega_frd_radps)
-    height_rate = -(n0 * _mean_centre_rate(jacs, legs, 0) + n2 * _mean_centre_rate(jacs, legs, 2))
+    centre_rate_x, centre_rate_z = _mean_centre_rate(jacs, legs)
+    height_rate = -(n0 * centre_rate_x + n2 * centre_rate_z)
     e_pitch = pitch_sp - inputs.attitude.pitch_rad
     e_roll = roll_sp - inputs.attitude.roll_rad
     e_height = height_sp - plane.ride_height_m
@@ -325,19 +325,19 @@ def _by_wheel(values: Sequence[float]) -> dict[Wheel, float]:
 
 
 def _mean_centre_rate(
-    jacs: Mapping[Wheel, LegJacobians], legs: Mapping[Wheel, LegState], axis: int
-) -> float:
-    """One component (0: x, 2: z) of the wheel centres' mean velocity in the body, from the
-    joint rates: ċ = J_α(c) α̇ + J_β(c) β̇, J_β about the knee with the opposite sign
-    (`wheel_centre_rate_frd_mps`, in floats). The y component is zero: the legs turn about ŷ."""
-    total = 0.0
+    jacs: Mapping[Wheel, LegJacobians], legs: Mapping[Wheel, LegState]
+) -> tuple[float, float]:
+    """The x and z components of the wheel centres' mean velocity in the body, from the joint
+    rates: ċ = J_α(c) α̇ + J_β(c) β̇, J_β about the knee with the opposite sign
+    (`LegJacobians.d_dalpha`, `d_dbeta`, in floats). The y component is zero: the legs turn
+    about ŷ."""
+    total_x = total_z = 0.0
     for w in _WHEELS:
         jac, leg = jacs[w], legs[w]
         xs = jac.x_sign
-        if axis == 0:
-            c, h, k = float(jac.centre_m[2]), float(jac.hip_m[2]), float(jac.knee_m[2])
-            total += xs * (c - h) * leg.alpha_rate_radps - xs * (c - k) * leg.beta_rate_radps
-        else:
-            c, h, k = float(jac.centre_m[0]), float(jac.hip_m[0]), float(jac.knee_m[0])
-            total += -xs * (c - h) * leg.alpha_rate_radps + xs * (c - k) * leg.beta_rate_radps
-    return total / 4.0
+        a_rate, b_rate = leg.alpha_rate_radps, leg.beta_rate_radps
+        cx, hx, kx = float(jac.centre_m[0]), float(jac.hip_m[0]), float(jac.knee_m[0])
+        cz, hz, kz = float(jac.centre_m[2]), float(jac.hip_m[2]), float(jac.knee_m[2])
+        total_x += xs * (cz - hz) * a_rate - xs * (cz - kz) * b_rate
+        total_z += -xs * (cx - hx) * a_rate + xs * (cx - kx) * b_rate
+    return total_x / 4.0, total_z / 4.0

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from companion.frames import Euler
-from companion.geometry import Wheel, knee_frd_m
+from companion.geometry import Wheel, knee_frd_m, wheel_centre_from_knee_frd_m
 from companion.params.vehicle import VehicleParams
 from companion.wire_units import G_MPS2
 
@@ -43,7 +43,6 @@ __all__ = [
     "pose_geometry",
     "specific_force_at_rest_frd_mps2",
     "total_com_frd_m",
-    "wheel_centre_rate_frd_mps",
 ]
 
 Vec3 = tuple[float, float, float]
@@ -95,23 +94,14 @@ class LegJacobians:
 
 def leg_jacobians(vehicle: VehicleParams, wheel: Wheel, leg: LegState) -> LegJacobians:
     knee = knee_frd_m(vehicle, wheel, leg.alpha_rad)
-    x_sign = _X_SIGN[wheel]
-    # `wheel_centre_frd_m`'s sums from the knee already at hand (it would place it again):
-    # the lower link points at α − β from the vertical.
-    lower = vehicle.leg.lower_length_m
-    phi = leg.alpha_rad - leg.beta_rad
-    centre = (knee[0] + x_sign * lower * math.sin(phi), knee[1], knee[2] + lower * math.cos(phi))
+    # From the knee already at hand (`wheel_centre_frd_m` would place it again).
+    centre = wheel_centre_from_knee_frd_m(vehicle, wheel, knee, leg.alpha_rad, leg.beta_rad)
     return LegJacobians(
         hip_m=hip_point_frd_m(vehicle, wheel),
         knee_m=np.array(knee),
         centre_m=np.array(centre),
-        x_sign=x_sign,
+        x_sign=_X_SIGN[wheel],
     )
-
-
-def wheel_centre_rate_frd_mps(jac: LegJacobians, leg: LegState) -> np.ndarray:
-    c = jac.centre_m
-    return jac.d_dalpha(c) * leg.alpha_rate_radps + jac.d_dbeta(c) * leg.beta_rate_radps
 
 
 @dataclass(frozen=True)

@@ -265,14 +265,12 @@ def _estimate(
     t0, t2 = float(t[0]), float(t[2])  # the tangent has no y component (t = n × ŷ)
     neg_s = -s
     row_count = 0
-    hip_gravity: list[float] | None = None
+    hip_gravity: list[float] = []  # filled when the rows below are
     blocks: list[tuple[int, list[float], list[float]]] = []  # wheel, Σ r rᵀ (row-major), Σ r z
     for i, w in enumerate(_WHEELS) if (use_knees or use_hips or use_wheels) else ():
         leg = inputs.legs[w]
         jac = jacs[w]
         hip_g, knee_g = gravity_torques_nm(vehicle, jac, neg_s)
-        if hip_gravity is None:
-            hip_gravity = []
         hip_gravity.append(hip_g)
         # Compaction resistance R t = −ρ g (n·f) t, g the smoothed sign of the wheel's travel,
         # acting at the centre c: a joint row J(p)·f gains (J(c) − J(p))·t · R, and the spin
@@ -359,7 +357,7 @@ def _estimate(
         ride_height_m=geo.plane.ride_height_m,
         measurement_rows=row_count,
     )
-    return estimate, closure_n, hip_gravity
+    return estimate, closure_n, hip_gravity or None
 
 
 def geometric_loads(
@@ -369,12 +367,17 @@ def geometric_loads(
     geometry: PoseGeometry | None = None,
 ) -> LoadEstimate:
     """Loads from leg angles and attitude alone (the generalised eq. 3.12)."""
-    # Without measurement rows the prior's scale cancels: only the closure remains.
-    off = dataclasses.replace(
-        defaults(LoadParams),
-        use_knee_springs=False,
-        use_hip_torques=False,
-        use_wheel_torques=False,
-        use_accelerometer=False,
+    return estimate_loads(
+        vehicle, _CLOSURE_ONLY, LoadInputs(legs=legs, attitude=attitude), geometry
     )
-    return estimate_loads(vehicle, off, LoadInputs(legs=legs, attitude=attitude), geometry)
+
+
+# Without measurement rows the prior's scale cancels: only the closure remains. Made once:
+# the suspension core asks `geometric_loads` every tick when it balances the accelerometer.
+_CLOSURE_ONLY = dataclasses.replace(
+    defaults(LoadParams),
+    use_knee_springs=False,
+    use_hip_torques=False,
+    use_wheel_torques=False,
+    use_accelerometer=False,
+)

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 from pymavlink.dialects.v20 import common as mav
 
+from sitl_bridge.mavlink import servo_outputs as so
 from sitl_bridge.mavlink.mission import Reply
 from sitl_bridge.mavlink.modes import Flavour
 
@@ -77,12 +78,12 @@ _ARDUPILOT = (
         ParamSpec(
             f"SERVO{n}_FUNCTION",
             _INT16,
-            {1: 73, 3: 74}.get(n, 0),
+            {1: so.THROTTLE_LEFT, 3: so.THROTTLE_RIGHT}.get(n, so.FUNCTION_NONE),
             -1,
             200,
             f"output {n} function: 0 none, 50 + n RCINn, 73 ThrottleLeft, 74 ThrottleRight",
         )
-        for n in range(1, 17)
+        for n in range(1, so.OUTPUTS + 1)
     ),
     ParamSpec("SERVO1_MIN", _INT16, 1000, 500, 2200, "output 1 minimum PWM, us"),
     ParamSpec("SERVO1_TRIM", _INT16, 1500, 500, 2200, "output 1 trim PWM, us"),

@@ -50,7 +50,7 @@ _MISSION_MESSAGES = frozenset(
     }
 )
 _PARAM_MESSAGES = frozenset({"PARAM_REQUEST_LIST", "PARAM_REQUEST_READ", "PARAM_SET"})
-NEUTRAL_PWM_US = 1500
+_FUNCTION_PARAMS = {n: f"SERVO{n}_FUNCTION" for n in range(1, so.OUTPUTS + 1)}  # built once
 RC_IGNORE = 65535  # RC_CHANNELS_OVERRIDE: leave this channel as it is
 RC_RELEASE_HIGH = 65534  # channels 9-18: give the channel back to the receiver
 
@@ -141,27 +141,28 @@ class Autopilot:
         (servo_outputs.py); PX4: trim when disarmed, else the actuator set on outputs 1 and 3."""
         if self.flavour is Flavour.PX4:
             if not self.armed:
-                return [NEUTRAL_PWM_US if i in (0, 2) else 0 for i in range(so.OUTPUTS)]
+                return [so.NEUTRAL_PWM_US if i in (0, 2) else 0 for i in range(so.OUTPUTS)]
             out = [0] * so.OUTPUTS
             for i, value in ((0, self.actuator[0]), (2, self.actuator[1])):
                 if value is not None:
-                    out[i] = round(NEUTRAL_PWM_US + 500.0 * value)
+                    out[i] = round(so.NEUTRAL_PWM_US + so.SPAN_PWM_US * value)
             return out
-        mixed = so.mixer_pwm(self.rc_override_us) if self.mode.role is Role.MANUAL else None
-        return [
-            so.output_pwm(n, self.function(n), self.armed, mixed, self.rc_override_us, servo)
-            for n, servo in zip(range(1, so.OUTPUTS + 1), self._servo_states(), strict=True)
-        ]
+        mixed = self._mixed_pwm()
+        return [self._pwm(n, self.function(n), mixed) for n in range(1, so.OUTPUTS + 1)]
 
     def function(self, output: int) -> int:
         """SERVOn_FUNCTION of an ArduPilot output (1-based)."""
-        return int(self.params.get(f"SERVO{output}_FUNCTION"))
+        return int(self.params.get(_FUNCTION_PARAMS[output]))
 
-    def _servo_states(self) -> list[so.ServoState | None]:
-        return [
-            so.ServoState(pwm, rc_in) if pwm else None
-            for pwm, rc_in in zip(self.servo_pwm_us, self._servo_rc_in_us, strict=True)
-        ]
+    def _mixed_pwm(self) -> tuple[int, int] | None:
+        """The rover mixer's (left, right) PWM: it drives them in MANUAL only (servo_outputs)."""
+        return so.mixer_pwm(self.rc_override_us) if self.mode.role is Role.MANUAL else None
+
+    def _pwm(self, output: int, function: int, mixed: tuple[int, int] | None) -> int:
+        """An ArduPilot output's PWM (`so.output_pwm`) with its DO_SET_SERVO value, if any."""
+        pwm = self.servo_pwm_us[output - 1]
+        servo = so.ServoState(pwm, self._servo_rc_in_us[output - 1]) if pwm else None
+        return so.output_pwm(output, function, self.armed, mixed, self.rc_override_us, servo)
 
     def outputs(self) -> Outputs:
         """Side throttles the wheels get from the autopilot (autopilot-outputs backend), or None
@@ -174,15 +175,16 @@ class Autopilot:
             if not self.armed:
                 return Outputs(None, None)
             return Outputs(self.actuator[0], self.actuator[1])
-        pwm = self.output_pwm_us()
+        mixed = self._mixed_pwm()
         sides: list[float | None] = []
-        for output in self._wheel_outputs:
-            value = pwm[output - 1]
-            mixer = self.function(output) in (so.THROTTLE_LEFT, so.THROTTLE_RIGHT)
+        for output in self._wheel_outputs:  # only these two of the 16 (every tick)
+            function = self.function(output)
+            value = self._pwm(output, function, mixed)
+            mixer = function in (so.THROTTLE_LEFT, so.THROTTLE_RIGHT)
             if value == 0 or (mixer and not self.armed):
                 sides.append(None)
             else:
-                sides.append(max(-1.0, min(1.0, (value - NEUTRAL_PWM_US) / 500.0)))
+                sides.append(max(-1.0, min(1.0, (value - so.NEUTRAL_PWM_US) / so.SPAN_PWM_US)))
         return Outputs(sides[0], sides[1])
 
     def set_servo(self, output: int, pwm_us: int) -> bool:
@@ -296,8 +298,9 @@ class Autopilot:
         # A DO_SET_SERVO value on a passthrough output lasts until its RC input moves.
         for output in range(1, so.OUTPUTS + 1):
             channel = so.passthrough_channel(self.function(output), output)
-            rc_in = self.rc_override_us.get(channel, 0) if channel is not None else 0
-            if channel is not None and rc_in != self._servo_rc_in_us[output - 1]:
+            if channel is None:
+                continue
+            if self.rc_override_us.get(channel, 0) != self._servo_rc_in_us[output - 1]:
                 self.servo_pwm_us[output - 1] = 0
 
     def _check_gcs_failsafe(self) -> list[Reply]:

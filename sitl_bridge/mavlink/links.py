@@ -200,7 +200,7 @@ class Link:
         while True:
             try:
                 msg = self._conn.recv_msg()
-            except (OSError, ConnectionError) as exc:
+            except OSError as exc:  # ConnectionError is an OSError
                 log.debug("%s link receive: %s", self.name, exc)
                 break
             if msg is None:

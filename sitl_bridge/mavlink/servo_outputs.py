@@ -27,6 +27,7 @@ from sitl_bridge.mavlink.config import ArduPilotOutputParams
 
 __all__ = [
     "FUNCTION_NONE",
+    "FUNCTION_RCIN1",
     "OUTPUTS",
     "THROTTLE_LEFT",
     "THROTTLE_RIGHT",

@@ -198,23 +198,20 @@ class RoboClawBus:
     def _drain(p: _Pty) -> bytes:
         """Everything waiting on the pty. One read takes it all unless it fills the buffer:
         a short read means the pty is empty, so no second system call is made to hear so."""
-        try:
-            data = os.read(p.master_fd, _READ_BYTES)
-        except BlockingIOError:
-            return b""
-        except OSError as exc:
-            if exc.errno == errno.EIO:  # no client has the slave open
-                return b""
-            raise
-        if len(data) < _READ_BYTES:
-            return data
-        chunks = [data]
-        while len(chunks[-1]) == _READ_BYTES:
+        chunks = []
+        while True:
             try:
-                chunks.append(os.read(p.master_fd, _READ_BYTES))
-            except (BlockingIOError, OSError):
+                chunk = os.read(p.master_fd, _READ_BYTES)
+            except BlockingIOError:
                 break
-        return b"".join(chunks)
+            except OSError as exc:
+                if exc.errno == errno.EIO:  # no client has the slave open
+                    break
+                raise
+            chunks.append(chunk)
+            if len(chunk) < _READ_BYTES:
+                break
+        return chunks[0] if len(chunks) == 1 else b"".join(chunks)
 
     @staticmethod
     def _write(p: _Pty, data: bytes) -> None:
@@ -260,9 +257,8 @@ class RoboClawBus:
         self._knees.set_angles(beta_rad)
 
     def set_battery_v(self, voltage_v: float) -> None:
-        for units in self._units.values():
-            for unit in units.values():
-                unit.battery_v = voltage_v
+        for unit in self._all_units:
+            unit.battery_v = voltage_v
 
     # ---- fault injection ----------------------------------------------------------------
 
@@ -278,9 +274,8 @@ class RoboClawBus:
 
     def clear_faults(self) -> None:
         self._knees.silent = False
-        for units in self._units.values():
-            for unit in units.values():
-                unit.fault = UnitFault()
+        for unit in self._all_units:
+            unit.fault = UnitFault()
 
     def unit(self, port: str, address: int) -> EmulatedRoboClaw:
         """The emulated unit itself, for inspection in tests and logs."""

@@ -100,9 +100,6 @@ class EmulatedRoboClaw:
     fault: UnitFault = field(default_factory=UnitFault)
     received: int = 0  # packets addressed to this unit, good or bad
 
-    def channel(self, index: int) -> ChannelState:
-        return self.m1 if index == 1 else self.m2
-
     # ---- receiving ----------------------------------------------------------------------
 
     def handle(self, packet: Packet, t_s: float) -> bytes | None:

@@ -1,4 +1,5 @@
-"""Simulated autopilot sensors: IMU and GPS models fed from the plant's truth (contract 5).
+"""Simulated autopilot sensors: IMU, GPS and heading models fed from the plant's truth
+(contract 5).
 
 The bridge samples them at the rates it chooses (the `rate_hz` settings are the suggested
 ones) and puts the samples in RAW_IMU / HIGHRES_IMU and GPS_RAW_INT, the heading model's

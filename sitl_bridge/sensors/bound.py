@@ -61,27 +61,26 @@ def perfect_dead_reckoning(
         raise ValueError(f"{len(errors)} fix errors for {len(times)} times: need one per fix")
     if np.any(np.diff(times) < 0.0):
         raise ValueError("fix times must not go backwards")
-    out, sigma = [], []
-    for axis in range(2):
-        x = np.zeros(2)
-        # Flat prior on p_0 (a large variance), the drift at its stationary variance.
-        P = np.diag([1e8, bias_sigma_m**2])
-        H = np.array([1.0, 1.0])
-        last_t = times[0]
-        for t, y in zip(times, errors[:, axis], strict=True):
-            phi = math.exp(-(t - last_t) / bias_time_constant_s)
-            last_t = t
-            F = np.diag([1.0, phi])
-            Q = np.diag([0.0, bias_sigma_m**2 * (1.0 - phi * phi)])
-            x = F @ x
-            P = F @ P @ F.T + Q
-            s = float(H @ P @ H) + white_m**2
-            K = P @ H / s
-            x = x + K * (y - float(H @ x))
-            P = P - np.outer(K, H @ P)
-        out.append(float(x[0]))
-        sigma.append(float(math.sqrt(P[0, 0])))
-    return DeadReckoningBound((out[0], out[1]), (sigma[0], sigma[1]))
+    # One filter for both axes: the covariance and the gain do not depend on the fixes, so
+    # the state [p_0, β] has a column per axis (north, east) and P is shared.
+    x = np.zeros((2, 2))
+    # Flat prior on p_0 (a large variance), the drift at its stationary variance.
+    P = np.diag([1e8, bias_sigma_m**2])
+    H = np.array([1.0, 1.0])
+    last_t = times[0]
+    for t, y in zip(times, errors, strict=True):
+        phi = math.exp(-(t - last_t) / bias_time_constant_s)
+        last_t = t
+        F = np.diag([1.0, phi])
+        Q = np.diag([0.0, bias_sigma_m**2 * (1.0 - phi * phi)])
+        x = F @ x
+        P = F @ P @ F.T + Q
+        s = float(H @ P @ H) + white_m**2
+        K = P @ H / s
+        x = x + np.outer(K, y - H @ x)
+        P = P - np.outer(K, H @ P)
+    sigma_m = math.sqrt(P[0, 0])
+    return DeadReckoningBound((float(x[0, 0]), float(x[0, 1])), (sigma_m, sigma_m))
 
 
 @dataclass(frozen=True)

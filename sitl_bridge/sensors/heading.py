@@ -45,8 +45,8 @@ class HeadingModel:
         self._p = params.heading
         self._perfect = params.mode == "perfect"
         self._rng = rng
-        self._bias_sigma_rad = 0.0 if self._perfect else self._p.bias_sigma_rad
-        self._bias_rad = float(rng.normal(0.0, 1.0)) * self._bias_sigma_rad
+        # Drawn in either mode (the same stream); `mode: perfect` never reads it.
+        self._bias_rad = float(rng.normal(0.0, 1.0)) * self._p.bias_sigma_rad
         self._phase_rad = float(rng.uniform(-math.pi, math.pi))
         self._last_t_s: float | None = None
         self._error_rad = 0.0
@@ -68,7 +68,7 @@ class HeadingModel:
         if self._last_t_s is not None:
             # Discrete first-order Gauss-Markov: its variance stays σ² whatever the step.
             phi = math.exp(-(t_s - self._last_t_s) / self._p.bias_time_constant_s)
-            drive = self._bias_sigma_rad * math.sqrt(1.0 - phi * phi)
+            drive = self._p.bias_sigma_rad * math.sqrt(1.0 - phi * phi)
             self._bias_rad = phi * self._bias_rad + drive * float(self._rng.normal())
         self._last_t_s = t_s
         once_per_turn = self._p.hard_iron_rad * math.sin(yaw + self._phase_rad)
